@@ -1,0 +1,78 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# wbwam: header-only C++20 library for the training and deployment math of WB-WAM.
+cmake_minimum_required(VERSION 3.21)
+project(wbwam VERSION 0.1.0 LANGUAGES CXX)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+option(WBWAM_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(WBWAM_BUILD_EXAMPLES "Build the examples and the wbwam tool" ${PROJECT_IS_TOP_LEVEL})
+option(WBWAM_BUILD_BENCHMARKS "Build the Google Benchmark binaries (opt-in)" OFF)
+option(WBWAM_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
+option(WBWAM_WITH_URDF "Provide wbwam::urdf (needs urdfdom)" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# --- wbwam::wbwam: the core, Eigen only -------------------------------------------------
+add_library(wbwam INTERFACE)
+add_library(wbwam::wbwam ALIAS wbwam)
+target_compile_features(wbwam INTERFACE cxx_std_20)
+target_include_directories(wbwam INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(wbwam INTERFACE Eigen3::Eigen)
+set_target_properties(wbwam PROPERTIES EXPORT_NAME wbwam)
+
+# --- wbwam::json: stats files (nlohmann-json, header-only) -------------------------------
+find_package(nlohmann_json 3.10 QUIET)
+if(nlohmann_json_FOUND)
+  add_library(wbwam_json INTERFACE)
+  add_library(wbwam::json ALIAS wbwam_json)
+  target_link_libraries(wbwam_json INTERFACE wbwam nlohmann_json::nlohmann_json)
+  set_target_properties(wbwam_json PROPERTIES EXPORT_NAME json)
+  list(APPEND WBWAM_EXPORTED wbwam_json)
+endif()
+
+# --- wbwam::urdf: the only target that sees urdfdom --------------------------------------
+if(WBWAM_WITH_URDF)
+  find_package(urdfdom QUIET)
+  if(urdfdom_FOUND)
+    add_library(wbwam_urdf INTERFACE)
+    add_library(wbwam::urdf ALIAS wbwam_urdf)
+    target_link_libraries(wbwam_urdf INTERFACE wbwam urdfdom::urdfdom_model)
+    set_target_properties(wbwam_urdf PROPERTIES EXPORT_NAME urdf)
+    list(APPEND WBWAM_EXPORTED wbwam_urdf)
+  else()
+    message(STATUS "wbwam: urdfdom not found, wbwam::urdf is not provided")
+  endif()
+endif()
+
+# --- install + export ---------------------------------------------------------------------
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS wbwam ${WBWAM_EXPORTED} EXPORT wbwamTargets)
+install(EXPORT wbwamTargets NAMESPACE wbwam:: DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/cmake)
+configure_package_config_file(cmake/wbwamConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/wbwamConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/cmake)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/wbwamConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/wbwamConfig.cmake ${PROJECT_BINARY_DIR}/wbwamConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/cmake)
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/data OPTIONAL)
+
+# --- project-internal builds --------------------------------------------------------------
+if(PROJECT_IS_TOP_LEVEL)
+  include(cmake/wbwam_warnings.cmake)
+endif()
+if(WBWAM_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+  add_subdirectory(tools)
+endif()
+if(WBWAM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(WBWAM_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
