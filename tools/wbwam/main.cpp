@@ -1,0 +1,110 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+#include "command.hpp"
+#include "wbwam/config.hpp"
+
+namespace wbwam::cli {
+
+std::vector<command>& registry() {
+  static std::vector<command> commands;
+  return commands;
+}
+
+arguments::arguments(const std::vector<std::string>& argv) {
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    WBWAM_CHECK(a.rfind("--", 0) == 0 && a.size() > 2, "expected an option of the form --name, got '", a, "'");
+    const std::string key = a.substr(2);
+    WBWAM_CHECK(values_.count(key) == 0, "option --", key, " given twice");
+    if (i + 1 < argv.size() && argv[i + 1].rfind("--", 0) != 0) {
+      values_[key] = argv[++i];
+    } else {
+      values_[key] = "";
+    }
+  }
+}
+
+const std::string& arguments::get(const std::string& key) const {
+  auto it = values_.find(key);
+  WBWAM_CHECK(it != values_.end(), "missing required option --", key);
+  return it->second;
+}
+
+std::string arguments::get_or(const std::string& key, const std::string& fallback) const {
+  auto it = values_.find(key);
+  return it == values_.end() ? fallback : it->second;
+}
+
+double parse_double(const std::string& text, const std::string& what) {
+  double v = 0;
+  const char* begin = text.data();
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(begin, end, v);
+  WBWAM_CHECK(ec == std::errc() && ptr == end && !text.empty(), what, ": expected a number, got '", text, "'");
+  WBWAM_CHECK(std::isfinite(v), what, ": expected a finite number, got '", text, "'");
+  return v;
+}
+
+double arguments::get_double(const std::string& key, double fallback) const {
+  return has(key) ? parse_double(get(key), "--" + key) : fallback;
+}
+
+long arguments::get_long(const std::string& key, long fallback) const {
+  if (!has(key)) return fallback;
+  const std::string& text = get(key);
+  long v = 0;
+  auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  WBWAM_CHECK(ec == std::errc() && ptr == text.data() + text.size() && !text.empty(), "--", key,
+              ": expected an integer, got '", text, "'");
+  return v;
+}
+
+std::vector<double> arguments::get_doubles(const std::string& key) const {
+  std::vector<double> out;
+  std::stringstream ss(get(key));
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(parse_double(item, "--" + key));
+  WBWAM_CHECK(!out.empty(), "--", key, ": expected a comma-separated list of numbers, got nothing");
+  return out;
+}
+
+void arguments::allow_only(const std::vector<std::string>& known) const {
+  for (const auto& [key, value] : values_) {
+    if (std::find(known.begin(), known.end(), key) == known.end()) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "--" : ", --") + k;
+      detail::raise(detail::concat("unknown option --", key, "; expected one of: ", list));
+    }
+  }
+}
+
+}  // namespace wbwam::cli
+
+int main(int argc, char** argv) {
+  using namespace wbwam::cli;
+  auto& commands = registry();
+  std::sort(commands.begin(), commands.end(), [](const command& a, const command& b) { return a.name < b.name; });
+  const std::string name = argc > 1 ? argv[1] : "help";
+  if (name == "help" || name == "--help" || name == "-h") {
+    std::cout << "usage: wbwam <command> [--option value ...]\ncommands:\n";
+    for (const auto& c : commands) std::cout << "  " << c.usage << "\n";
+    return argc > 1 ? 0 : 2;
+  }
+  for (const auto& c : commands) {
+    if (c.name != name) continue;
+    try {
+      arguments args(std::vector<std::string>(argv + 2, argv + argc));
+      return c.run(args, std::cout);
+    } catch (const std::exception& e) {
+      std::cerr << e.what() << "\n";
+      return 1;
+    }
+  }
+  std::cerr << "wbwam: unknown command '" << name << "'; run 'wbwam help' for the list\n";
+  return 2;
+}
