@@ -23,18 +23,21 @@ struct eigen_backend {
     shape3 shape;
   };
 
-  template <class M>
-  struct basic_view {
-    M data;  // Eigen::Map of [B·T, D]
+  /// Mutable view: shallow-const like std::span (a const view still writes the elements).
+  struct view {
+    Scalar* data;  // batch-major, row-major, contiguous
     shape3 shape;
-    auto sample_rows(index_t b) const { return data.middleRows(b * shape.horizon, shape.horizon); }
+    /// The [B·T, D] Eigen map of the whole tensor.
+    Eigen::Map<matrix> as_matrix() const { return Eigen::Map<matrix>(data, shape.batch * shape.horizon, shape.dim); }
   };
-  using view = basic_view<Eigen::Map<matrix>>;
-  struct const_view : basic_view<Eigen::Map<const matrix>> {
-    const_view(Eigen::Map<const matrix> m, shape3 s) : basic_view<Eigen::Map<const matrix>>{m, s} {}
-    const_view(const view& v)  // NOLINT: a mutable view converts to a read-only one
-        : basic_view<Eigen::Map<const matrix>>{Eigen::Map<const matrix>(v.data.data(), v.data.rows(), v.data.cols()),
-                                               v.shape} {}
+  struct const_view {
+    const Scalar* data;
+    shape3 shape;
+    const_view(const Scalar* d, shape3 s) : data(d), shape(s) {}
+    const_view(const view& v) : data(v.data), shape(v.shape) {}  // NOLINT: mutable converts to read-only
+    Eigen::Map<const matrix> as_matrix() const {
+      return Eigen::Map<const matrix>(data, shape.batch * shape.horizon, shape.dim);
+    }
   };
 
   static tensor make(shape3 s) {
@@ -44,10 +47,8 @@ struct eigen_backend {
   }
   static view view_of(tensor& t) { return map(t.data.data(), t.shape); }
   static const_view view_of(const tensor& t) { return map(t.data.data(), t.shape); }
-  static view map(Scalar* p, shape3 s) { return view{Eigen::Map<matrix>(p, s.batch * s.horizon, s.dim), s}; }
-  static const_view map(const Scalar* p, shape3 s) {
-    return const_view(Eigen::Map<const matrix>(p, s.batch * s.horizon, s.dim), s);
-  }
+  static view map(Scalar* p, shape3 s) { return view{p, s}; }
+  static const_view map(const Scalar* p, shape3 s) { return const_view(p, s); }
   /// A view of any row-major Eigen matrix holding one [T, D] chunk (batch 1), no copy.
   template <class Derived>
   static view map_chunk(Eigen::PlainObjectBase<Derived>& m) {
@@ -61,30 +62,36 @@ struct eigen_backend {
   }
 
   static shape3 shape(const const_view& v) { return v.shape; }
-  static Scalar& at(const view& v, index_t b, index_t t, index_t d) { return v.data(b * v.shape.horizon + t, d); }
-  static Scalar at(const const_view& v, index_t b, index_t t, index_t d) { return v.data(b * v.shape.horizon + t, d); }
+  static Scalar& at(const view& v, index_t b, index_t t, index_t d) {
+    return v.data[(b * v.shape.horizon + t) * v.shape.dim + d];
+  }
+  static Scalar at(const const_view& v, index_t b, index_t t, index_t d) {
+    return v.data[(b * v.shape.horizon + t) * v.shape.dim + d];
+  }
   static view sample(const view& v, index_t b) {
-    return map(v.data.data() + b * v.shape.horizon * v.shape.dim, shape3{1, v.shape.horizon, v.shape.dim});
+    return map(v.data + b * v.shape.horizon * v.shape.dim, shape3{1, v.shape.horizon, v.shape.dim});
   }
   static const_view sample(const const_view& v, index_t b) {
-    return map(v.data.data() + b * v.shape.horizon * v.shape.dim, shape3{1, v.shape.horizon, v.shape.dim});
+    return map(v.data + b * v.shape.horizon * v.shape.dim, shape3{1, v.shape.horizon, v.shape.dim});
   }
 
-  static void fill(view out, Scalar a) { out.data.setConstant(a); }
-  static void copy(view out, const const_view& x) { out.data = x.data; }
-  static void axpby(view out, Scalar a, const const_view& x, Scalar b, const const_view& y) {
-    out.data.noalias() = a * x.data + b * y.data;
+  static void fill(const view& out, Scalar a) { out.as_matrix().setConstant(a); }
+  static void copy(const view& out, const const_view& x) { out.as_matrix() = x.as_matrix(); }
+  static void axpby(const view& out, Scalar a, const const_view& x, Scalar b, const const_view& y) {
+    out.as_matrix().noalias() = a * x.as_matrix() + b * y.as_matrix();
   }
-  static void axpy(view out, Scalar a, const const_view& x) { out.data.noalias() += a * x.data; }
-  static void multiply(view out, const const_view& m) { out.data.array() *= m.data.array(); }
-  static Scalar squared_distance(const const_view& x, const const_view& y) { return (x.data - y.data).squaredNorm(); }
+  static void axpy(const view& out, Scalar a, const const_view& x) { out.as_matrix().noalias() += a * x.as_matrix(); }
+  static void multiply(const view& out, const const_view& m) { out.as_matrix().array() *= m.as_matrix().array(); }
+  static Scalar squared_distance(const const_view& x, const const_view& y) {
+    return (x.as_matrix() - y.as_matrix()).squaredNorm();
+  }
   static Scalar masked_squared_distance(const const_view& x, const const_view& y, const const_view& m) {
-    return (m.data.array() * (x.data - y.data).array().square()).sum();
+    return (m.as_matrix().array() * (x.as_matrix() - y.as_matrix()).array().square()).sum();
   }
-  static Scalar sum(const const_view& x) { return x.data.sum(); }
+  static Scalar sum(const const_view& x) { return x.as_matrix().sum(); }
   static bool all_finite(const const_view& x) {
-    for (index_t i = 0; i < x.data.size(); ++i)
-      if (!is_finite(x.data.data()[i])) return false;
+    for (index_t i = 0; i < x.shape.size(); ++i)
+      if (!is_finite(x.data[i])) return false;
     return true;
   }
 };
