@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.21)
+project(wbwam_consumer_find LANGUAGES CXX)
+find_package(wbwam 0.1 CONFIG REQUIRED)
+add_executable(consumer ../consumer_main.cpp)
+target_link_libraries(consumer PRIVATE wbwam::wbwam)

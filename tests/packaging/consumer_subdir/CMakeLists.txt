@@ -1,0 +1,8 @@
+cmake_minimum_required(VERSION 3.21)
+project(wbwam_consumer_subdir LANGUAGES CXX)
+add_subdirectory(${WBWAM_SOURCE} wbwam)
+if(TARGET test_core OR TARGET flow_sampling OR TARGET wbwam_cli)
+  message(FATAL_ERROR "wbwam built its tests/examples as a subproject; they must be off by default")
+endif()
+add_executable(consumer ../consumer_main.cpp)
+target_link_libraries(consumer PRIVATE wbwam::wbwam)
