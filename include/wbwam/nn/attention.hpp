@@ -1,0 +1,346 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Multi-head attention: the scaled dot-product core with a boolean mask, Wan's self-attention
+// (q/k RMSNorm over all heads, RoPE) with a per-layer K/V cache, and cross-attention to a context.
+#pragma once
+
+#include <cmath>
+#include <string>
+
+#include "wbwam/nn/detail/attention_kernels.hpp"
+#include "wbwam/nn/linear.hpp"
+#include "wbwam/nn/norm.hpp"
+#include "wbwam/nn/rope.hpp"
+
+namespace wbwam::nn {
+
+/// Scaled dot-product attention (Vaswani et al. 2017, eq. 1) per head h over q [Sq, H·d_h],
+/// k, v [Sk, H·d_h]: out_h = softmax(q_h k_hᵀ / sqrt(d_h) + log M) v_h, M the boolean mask [Sq, Sk]
+/// (true = may attend; nullptr = all true).
+/// A fully masked query row attends to nothing: its probabilities and output are 0 and it passes
+/// no gradient (PyTorch's SDPA would return NaN there; we choose a defined, finite value).
+template <class Scalar>
+class sdpa {
+ public:
+  using scalar = Scalar;
+  struct workspace {
+    matrix<Scalar> probs;  // [H·Sq, Sk], head h in rows [h·Sq, (h+1)·Sq)
+    matrix<Scalar> dp;
+    vector<Scalar> rowdot;
+  };
+
+  sdpa() = default;
+  sdpa(index_t heads, index_t head_dim) : heads_(heads), head_dim_(head_dim) {
+    WBWAM_CHECK(heads > 0 && head_dim > 0, "sdpa: expected heads > 0 and head_dim > 0, got ", heads, ", ", head_dim);
+  }
+  index_t heads() const { return heads_; }
+  index_t head_dim() const { return head_dim_; }
+  index_t inner_dim() const { return heads_ * head_dim_; }
+  Scalar scale() const {
+    using std::sqrt;
+    return Scalar(1) / sqrt(static_cast<Scalar>(head_dim_));
+  }
+
+  void forward(workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, const mask_matrix* mask,
+               mref<Scalar> out) const {
+    check(q, k, v, mask);
+    detail::check_shape(out, q.rows(), inner_dim(), "sdpa output");
+    detail::sdpa_forward(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, out);
+  }
+
+  /// Needs the q, k, v of the last forward on `ws` (the caller owns them). dq, dk, dv are written.
+  void backward(workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, cref<Scalar> dout, mref<Scalar> dq,
+                mref<Scalar> dk, mref<Scalar> dv) const {
+    check(q, k, v, nullptr);
+    WBWAM_CHECK(ws.probs.rows() == heads_ * q.rows() && ws.probs.cols() == k.rows(),
+                "sdpa backward: expected the q, k of the last forward (", ws.probs.rows() / heads_, " x ",
+                ws.probs.cols(), " tokens), got ", q.rows(), " x ", k.rows());
+    detail::check_shape(dout, q.rows(), inner_dim(), "sdpa backward dout");
+    detail::check_shape(dq, q.rows(), inner_dim(), "sdpa backward dq");
+    detail::check_shape(dk, k.rows(), inner_dim(), "sdpa backward dk");
+    detail::check_shape(dv, v.rows(), inner_dim(), "sdpa backward dv");
+    detail::sdpa_backward(q, k, v, ws.probs, dout, heads_, head_dim_, scale(), ws.dp, ws.rowdot, dq, dk, dv);
+  }
+
+ private:
+  void check(const cref<Scalar>& q, const cref<Scalar>& k, const cref<Scalar>& v, const mask_matrix* mask) const {
+    detail::check_cols(q, inner_dim(), "sdpa q");
+    detail::check_cols(k, inner_dim(), "sdpa k");
+    detail::check_shape(v, k.rows(), inner_dim(), "sdpa v");
+    if (mask) detail::check_shape(*mask, q.rows(), k.rows(), "sdpa mask");
+  }
+  index_t heads_ = 0, head_dim_ = 0;
+};
+
+/// One layer's cached keys and values [C, H·d_h] (after q/k norm and RoPE), e.g. the video
+/// expert's frame-0 tokens prefilled once per observation.
+template <class Scalar>
+struct kv_cache {
+  matrix<Scalar> k, v;
+  index_t length() const { return k.rows(); }
+};
+
+/// The q, k, v projections of one expert: q = RoPE(RMSNorm(x W_qᵀ + b_q)), k likewise, v = x W_vᵀ + b_v,
+/// each [S, H·d_h]; x [S, model_dim]. Parameters "<name>.{q,k,v}.{weight,bias}" and
+/// "<name>.norm_{q,k}.weight" (Wan's WanSelfAttention names). RMSNorm spans all heads (Wan).
+template <class Scalar>
+class qkv_projection {
+ public:
+  using scalar = Scalar;
+  struct workspace {
+    typename linear<Scalar>::workspace lq, lk, lv;
+    typename rms_norm<Scalar>::workspace nq, nk;
+    matrix<Scalar> qr, kr, g, dr, dxa;
+  };
+
+  qkv_projection() = default;
+  qkv_projection(parameter_registry<Scalar>& reg, const std::string& name, index_t model_dim, index_t heads,
+                 index_t head_dim, double eps = 1e-6)
+      : q_(reg, name + ".q", model_dim, heads * head_dim),
+        k_(reg, name + ".k", model_dim, heads * head_dim),
+        v_(reg, name + ".v", model_dim, heads * head_dim),
+        norm_q_(reg, name + ".norm_q", heads * head_dim, eps),
+        norm_k_(reg, name + ".norm_k", heads * head_dim, eps),
+        heads_(heads),
+        head_dim_(head_dim) {}
+
+  index_t model_dim() const { return q_.input_dim(); }
+  index_t inner_dim() const { return heads_ * head_dim_; }
+  index_t heads() const { return heads_; }
+  index_t head_dim() const { return head_dim_; }
+  template <std::uniform_random_bit_generator G>
+  void init_default(G& g) const {
+    q_.init_default(g);
+    k_.init_default(g);
+    v_.init_default(g);
+  }
+
+  /// `rope` may be nullptr (no rotation); its table must cover x.rows() tokens.
+  void apply(cref<Scalar> x, const rope_table<Scalar>* rope, mref<Scalar> q, mref<Scalar> k, mref<Scalar> v) const {
+    q_.apply(x, q);
+    norm_q_.apply(q, q);
+    k_.apply(x, k);
+    norm_k_.apply(k, k);
+    if (rope) {
+      rope_apply(*rope, q);
+      rope_apply(*rope, k);
+    }
+    v_.apply(x, v);
+  }
+
+  void forward(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, mref<Scalar> q, mref<Scalar> k,
+               mref<Scalar> v) const {
+    detail::ensure_shape(ws.qr, x.rows(), inner_dim());
+    detail::ensure_shape(ws.kr, x.rows(), inner_dim());
+    q_.forward(ws.lq, x, ws.qr);
+    norm_q_.forward(ws.nq, ws.qr, q);
+    k_.forward(ws.lk, x, ws.kr);
+    norm_k_.forward(ws.nk, ws.kr, k);
+    if (rope) {
+      rope_apply(*rope, q);
+      rope_apply(*rope, k);
+    }
+    v_.forward(ws.lv, x, v);
+  }
+
+  /// ∂L/∂q, ∂L/∂k, ∂L/∂v (of the outputs) → dx [S, model_dim] (overwritten) + parameter gradients.
+  void backward(workspace& ws, const rope_table<Scalar>* rope, cref<Scalar> dq, cref<Scalar> dk, cref<Scalar> dv,
+                mref<Scalar> dx) const {
+    const index_t s = ws.qr.rows();
+    detail::ensure_shape(ws.g, s, inner_dim());
+    detail::ensure_shape(ws.dr, s, inner_dim());
+    detail::ensure_shape(ws.dxa, s, model_dim());
+    const bool want_dx = dx.size() != 0;
+    mref<Scalar> dxa = want_dx ? mref<Scalar>(ws.dxa) : mref<Scalar>(dx);
+    ws.g = dq;
+    if (rope) rope_apply_inverse(*rope, ws.g);
+    norm_q_.backward(ws.nq, ws.g, ws.dr);
+    q_.backward(ws.lq, ws.dr, dx);
+    ws.g = dk;
+    if (rope) rope_apply_inverse(*rope, ws.g);
+    norm_k_.backward(ws.nk, ws.g, ws.dr);
+    k_.backward(ws.lk, ws.dr, dxa);
+    if (want_dx) dx += ws.dxa;
+    v_.backward(ws.lv, dv, dxa);
+    if (want_dx) dx += ws.dxa;
+  }
+
+ private:
+  linear<Scalar> q_, k_, v_;
+  rms_norm<Scalar> norm_q_, norm_k_;
+  index_t heads_ = 0, head_dim_ = 0;
+};
+
+/// Wan's self-attention for one expert: y = O(sdpa(qkv_projection(x), mask)), with parameters
+/// "<name>.{q,k,v,o,norm_q,norm_k}.*". The Mixture-of-Transformers joins two experts' qkv
+/// projections in one sdpa instead; this class is the single-expert composition.
+template <class Scalar>
+class self_attention {
+ public:
+  using scalar = Scalar;
+  struct workspace {
+    typename qkv_projection<Scalar>::workspace qkv;
+    typename sdpa<Scalar>::workspace att;
+    typename linear<Scalar>::workspace lo;
+    matrix<Scalar> q, k, v, a, da, dq, dk, dv, kc, vc;
+  };
+
+  self_attention() = default;
+  self_attention(parameter_registry<Scalar>& reg, const std::string& name, index_t model_dim, index_t heads,
+                 index_t head_dim, double eps = 1e-6)
+      : qkv_(reg, name, model_dim, heads, head_dim, eps),
+        core_(heads, head_dim),
+        o_(reg, name + ".o", heads * head_dim, model_dim) {}
+
+  index_t model_dim() const { return qkv_.model_dim(); }
+  index_t inner_dim() const { return qkv_.inner_dim(); }
+  const qkv_projection<Scalar>& qkv() const { return qkv_; }
+  const sdpa<Scalar>& core() const { return core_; }
+  const linear<Scalar>& o() const { return o_; }
+  template <std::uniform_random_bit_generator G>
+  void init_default(G& g) const {
+    qkv_.init_default(g);
+    o_.init_default(g);
+  }
+
+  void forward(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const mask_matrix* mask,
+               mref<Scalar> y) const {
+    size(ws, x.rows());
+    qkv_.forward(ws.qkv, x, rope, ws.q, ws.k, ws.v);
+    core_.forward(ws.att, ws.q, ws.k, ws.v, mask, ws.a);
+    o_.forward(ws.lo, ws.a, y);
+  }
+
+  void backward(workspace& ws, const rope_table<Scalar>* rope, cref<Scalar> dy, mref<Scalar> dx) const {
+    const index_t s = ws.q.rows();
+    detail::ensure_shape(ws.da, s, inner_dim());
+    detail::ensure_shape(ws.dq, s, inner_dim());
+    detail::ensure_shape(ws.dk, s, inner_dim());
+    detail::ensure_shape(ws.dv, s, inner_dim());
+    o_.backward(ws.lo, dy, ws.da);
+    core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
+    qkv_.backward(ws.qkv, rope, ws.dq, ws.dk, ws.dv, dx);
+  }
+
+  /// Inference forward that also stores this call's K/V in `cache` (the prefill of a K/V cache).
+  void prefill(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const mask_matrix* mask,
+               mref<Scalar> y, kv_cache<Scalar>& cache) const {
+    size(ws, x.rows());
+    qkv_.apply(x, rope, ws.q, ws.k, ws.v);
+    core_.forward(ws.att, ws.q, ws.k, ws.v, mask, ws.a);
+    o_.apply(ws.a, y);
+    cache.k = ws.k;
+    cache.v = ws.v;
+  }
+
+  /// Inference forward of new tokens x [S, D] whose queries attend to [cached K/V ; own K/V];
+  /// `mask` is [S, C + S] (nullptr = all). Equals the rows of a joint forward over
+  /// [cached tokens ; x] whenever the cached tokens do not attend to x.
+  void forward_cached(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const kv_cache<Scalar>& cache,
+                      const mask_matrix* mask, mref<Scalar> y) const {
+    detail::check_cols(cache.k, inner_dim(), "kv_cache k");
+    detail::check_shape(cache.v, cache.length(), inner_dim(), "kv_cache v");
+    const index_t s = x.rows(), c = cache.length();
+    detail::ensure_shape(ws.kc, c + s, inner_dim());
+    detail::ensure_shape(ws.vc, c + s, inner_dim());
+    detail::ensure_shape(ws.q, s, inner_dim());
+    detail::ensure_shape(ws.a, s, inner_dim());
+    ws.kc.topRows(c) = cache.k;
+    ws.vc.topRows(c) = cache.v;
+    qkv_.apply(x, rope, ws.q, ws.kc.bottomRows(s), ws.vc.bottomRows(s));
+    core_.forward(ws.att, ws.q, ws.kc, ws.vc, mask, ws.a);
+    o_.apply(ws.a, y);
+  }
+
+ private:
+  void size(workspace& ws, index_t s) const {
+    detail::ensure_shape(ws.q, s, inner_dim());
+    detail::ensure_shape(ws.k, s, inner_dim());
+    detail::ensure_shape(ws.v, s, inner_dim());
+    detail::ensure_shape(ws.a, s, inner_dim());
+  }
+  qkv_projection<Scalar> qkv_;
+  sdpa<Scalar> core_;
+  linear<Scalar> o_;
+};
+
+/// Wan's cross-attention to a context c [L, context_dim] (text tokens + proprio token):
+/// y = O(sdpa(RMSNorm(x W_qᵀ + b_q), RMSNorm(c W_kᵀ + b_k), c W_vᵀ + b_v)), no RoPE, no mask (Wan
+/// attends to all context tokens, padding included). Parameters "<name>.{q,k,v,o,norm_q,norm_k}.*".
+template <class Scalar>
+class cross_attention {
+ public:
+  using scalar = Scalar;
+  struct workspace {
+    typename linear<Scalar>::workspace lq, lk, lv, lo;
+    typename rms_norm<Scalar>::workspace nq, nk;
+    typename sdpa<Scalar>::workspace att;
+    matrix<Scalar> qr, kr, q, k, v, a, da, dq, dk, dv, dqr, dkr, dca;
+  };
+
+  cross_attention() = default;
+  cross_attention(parameter_registry<Scalar>& reg, const std::string& name, index_t model_dim, index_t context_dim,
+                  index_t heads, index_t head_dim, double eps = 1e-6)
+      : q_(reg, name + ".q", model_dim, heads * head_dim),
+        k_(reg, name + ".k", context_dim, heads * head_dim),
+        v_(reg, name + ".v", context_dim, heads * head_dim),
+        o_(reg, name + ".o", heads * head_dim, model_dim),
+        norm_q_(reg, name + ".norm_q", heads * head_dim, eps),
+        norm_k_(reg, name + ".norm_k", heads * head_dim, eps),
+        core_(heads, head_dim) {}
+
+  index_t model_dim() const { return q_.input_dim(); }
+  index_t context_dim() const { return k_.input_dim(); }
+  index_t inner_dim() const { return core_.inner_dim(); }
+  template <std::uniform_random_bit_generator G>
+  void init_default(G& g) const {
+    q_.init_default(g);
+    k_.init_default(g);
+    v_.init_default(g);
+    o_.init_default(g);
+  }
+
+  void forward(workspace& ws, cref<Scalar> x, cref<Scalar> context, mref<Scalar> y) const {
+    const index_t s = x.rows(), l = context.rows();
+    detail::ensure_shape(ws.qr, s, inner_dim());
+    detail::ensure_shape(ws.q, s, inner_dim());
+    detail::ensure_shape(ws.kr, l, inner_dim());
+    detail::ensure_shape(ws.k, l, inner_dim());
+    detail::ensure_shape(ws.v, l, inner_dim());
+    detail::ensure_shape(ws.a, s, inner_dim());
+    q_.forward(ws.lq, x, ws.qr);
+    norm_q_.forward(ws.nq, ws.qr, ws.q);
+    k_.forward(ws.lk, context, ws.kr);
+    norm_k_.forward(ws.nk, ws.kr, ws.k);
+    v_.forward(ws.lv, context, ws.v);
+    core_.forward(ws.att, ws.q, ws.k, ws.v, nullptr, ws.a);
+    o_.forward(ws.lo, ws.a, y);
+  }
+
+  /// dx [S, model_dim] and dcontext [L, context_dim] are overwritten (either may be empty to skip).
+  void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx, mref<Scalar> dcontext) const {
+    const index_t s = ws.q.rows(), l = ws.k.rows();
+    detail::ensure_shape(ws.da, s, inner_dim());
+    detail::ensure_shape(ws.dq, s, inner_dim());
+    detail::ensure_shape(ws.dk, l, inner_dim());
+    detail::ensure_shape(ws.dv, l, inner_dim());
+    o_.backward(ws.lo, dy, ws.da);
+    core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
+    detail::ensure_shape(ws.dqr, s, inner_dim());
+    norm_q_.backward(ws.nq, ws.dq, ws.dqr);
+    q_.backward(ws.lq, ws.dqr, dx);
+    detail::ensure_shape(ws.dkr, l, inner_dim());
+    norm_k_.backward(ws.nk, ws.dk, ws.dkr);
+    const bool want_dc = dcontext.size() != 0;
+    detail::ensure_shape(ws.dca, l, context_dim());
+    k_.backward(ws.lk, ws.dkr, dcontext);
+    v_.backward(ws.lv, ws.dv, want_dc ? mref<Scalar>(ws.dca) : mref<Scalar>(dcontext));
+    if (want_dc) dcontext += ws.dca;
+  }
+
+ private:
+  linear<Scalar> q_, k_, v_, o_;
+  rms_norm<Scalar> norm_q_, norm_k_;
+  sdpa<Scalar> core_;
+};
+
+}  // namespace wbwam::nn

@@ -1,0 +1,147 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// One Wan DiT block for a single expert, with adaLN-Zero modulation, forward and backward.
+#pragma once
+
+#include <string>
+
+#include "wbwam/nn/attention.hpp"
+#include "wbwam/nn/feed_forward.hpp"
+#include "wbwam/nn/modulation.hpp"
+
+namespace wbwam::nn {
+
+/// Sizes of a DiT block (Wan2.2-TI2V-5B: dim 3072, ffn 14336, 24 × 128, context 3072, eps 1e-6).
+struct dit_block_config {
+  index_t dim = 0;          ///< model width D
+  index_t ffn_dim = 0;      ///< FFN hidden width
+  index_t heads = 0;        ///< attention heads H
+  index_t head_dim = 0;     ///< per-head width d_h (inner width H·d_h may differ from D)
+  index_t context_dim = 0;  ///< width of the cross-attention context
+  double eps = 1e-6;
+};
+
+/// Wan's WanAttentionBlock (wan/modules/model.py), per token s with m = base + e0[τ(s)]:
+///   x₁ = x + m₂ ⊙ SelfAttn(LN₁(x) ⊙ (1 + m₁) + m₀)           (LN₁, LN₂ without affine)
+///   x₂ = x₁ + CrossAttn(LN₃(x₁), context)                      (LN₃ with affine, no modulation)
+///   y  = x₂ + m₅ ⊙ FFN(LN₂(x₂) ⊙ (1 + m₄) + m₃)
+/// Parameters "<name>.{modulation, norm3, self_attn.*, cross_attn.*, ffn.{0,2}}.*".
+/// With adaLN-Zero init (zero gate chunks, zero time projection) the block starts as
+/// y = x + CrossAttn(LN₃(x), context); set `cross_attention = false` for a block without it.
+template <class Scalar>
+class dit_block {
+ public:
+  using scalar = Scalar;
+  struct workspace {
+    typename layer_norm<Scalar>::workspace n1, n2, n3;
+    typename self_attention<Scalar>::workspace sa;
+    typename cross_attention<Scalar>::workspace ca;
+    typename feed_forward<Scalar>::workspace ff;
+    matrix<Scalar> m, dm, h1, u1, a, x1, h3, c, x2, h2, u2, f;
+    matrix<Scalar> g, du, dh, dx1, dx2, dc;
+  };
+
+  dit_block() = default;
+  dit_block(parameter_registry<Scalar>& reg, const std::string& name, const dit_block_config& cfg,
+            bool cross_attention = true)
+      : cfg_(cfg),
+        mod_(reg, name + ".modulation", cfg.dim),
+        norm1_(reg, name + ".norm1", cfg.dim, false, cfg.eps),
+        norm2_(reg, name + ".norm2", cfg.dim, false, cfg.eps),
+        attn_(reg, name + ".self_attn", cfg.dim, cfg.heads, cfg.head_dim, cfg.eps),
+        ffn_(reg, name + ".ffn", cfg.dim, cfg.ffn_dim, cfg.dim),
+        has_cross_(cross_attention) {
+    if (has_cross_) {
+      norm3_ = layer_norm<Scalar>(reg, name + ".norm3", cfg.dim, true, cfg.eps);
+      cross_ = nn::cross_attention<Scalar>(reg, name + ".cross_attn", cfg.dim, cfg.context_dim, cfg.heads,
+                                           cfg.head_dim, cfg.eps);
+    }
+  }
+
+  const dit_block_config& config() const { return cfg_; }
+  index_t dim() const { return cfg_.dim; }
+  bool has_cross_attention() const { return has_cross_; }
+  const adaln_modulation<Scalar>& modulation() const { return mod_; }
+
+  template <std::uniform_random_bit_generator G>
+  void init_default(G& g) const {
+    mod_.init_default(g);
+    attn_.init_default(g);
+    if (has_cross_) cross_.init_default(g);
+    ffn_.init_default(g);
+  }
+
+  /// x [S, D], e0 [N, 6D] (time_embedder output), tt [S] rows of e0 per token, rope for S tokens
+  /// (or nullptr), mask [S, S] (or nullptr), context [L, context_dim] → y [S, D].
+  void forward(workspace& ws, cref<Scalar> x, cref<Scalar> e0, const time_index& tt, const rope_table<Scalar>* rope,
+               const mask_matrix* mask, cref<Scalar> context, mref<Scalar> y) const {
+    const index_t s = x.rows(), d = cfg_.dim;
+    detail::check_cols(x, d, "dit_block x");
+    detail::check_shape(y, s, d, "dit_block y");
+    for (auto* b : {&ws.h1, &ws.u1, &ws.a, &ws.x1, &ws.h3, &ws.c, &ws.x2, &ws.h2, &ws.u2, &ws.f})
+      detail::ensure_shape(*b, s, d);
+    detail::ensure_shape(ws.m, e0.rows(), 6 * d);
+    mod_.forward(e0, ws.m);
+    norm1_.forward(ws.n1, x, ws.h1);
+    modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.u1);
+    attn_.forward(ws.sa, ws.u1, rope, mask, ws.a);
+    ws.x1 = x;
+    gated_residual<Scalar>(ws.a, ws.m, 2, tt, ws.x1);
+    ws.x2 = ws.x1;
+    if (has_cross_) {
+      norm3_.forward(ws.n3, ws.x1, ws.h3);
+      cross_.forward(ws.ca, ws.h3, context, ws.c);
+      ws.x2 += ws.c;
+    }
+    norm2_.forward(ws.n2, ws.x2, ws.h2);
+    modulate<Scalar>(ws.h2, ws.m, 3, tt, ws.u2);
+    ffn_.forward(ws.ff, ws.u2, ws.f);
+    y = ws.x2;
+    gated_residual<Scalar>(ws.f, ws.m, 5, tt, y);
+  }
+
+  /// dy [S, D] → dx [S, D] (overwritten); de0 [N, 6D] += ∂L/∂e0; dcontext [L, context_dim] +=
+  /// ∂L/∂context (empty: skipped); parameter gradients accumulate.
+  void backward(workspace& ws, const time_index& tt, const rope_table<Scalar>* rope, cref<Scalar> dy,
+                mref<Scalar> dx, mref<Scalar> de0, mref<Scalar> dcontext) const {
+    const index_t s = ws.x1.rows(), d = cfg_.dim;
+    detail::check_shape(dy, s, d, "dit_block backward dy");
+    detail::check_shape(dx, s, d, "dit_block backward dx");
+    for (auto* b : {&ws.g, &ws.du, &ws.dh, &ws.dx1, &ws.dx2}) detail::ensure_shape(*b, s, d);
+    detail::ensure_shape(ws.dm, ws.m.rows(), ws.m.cols());
+    ws.dm.setZero();
+    // y = x₂ + m₅ ⊙ f
+    gated_residual_backward<Scalar>(ws.f, ws.m, 5, tt, dy, ws.g, ws.dm);
+    ffn_.backward(ws.ff, ws.g, ws.du);
+    modulate_backward<Scalar>(ws.h2, ws.m, 3, tt, ws.du, ws.dh, ws.dm);
+    norm2_.backward(ws.n2, ws.dh, ws.dx2);
+    ws.dx2 += dy;
+    // x₂ = x₁ + c
+    ws.dx1 = ws.dx2;
+    if (has_cross_) {
+      const bool want_dc = dcontext.size() != 0;
+      if (want_dc) detail::ensure_shape(ws.dc, dcontext.rows(), dcontext.cols());
+      cross_.backward(ws.ca, ws.dx2, ws.dh, want_dc ? mref<Scalar>(ws.dc) : no_grad<Scalar>());
+      if (want_dc) dcontext += ws.dc;
+      norm3_.backward(ws.n3, ws.dh, ws.g);
+      ws.dx1 += ws.g;
+    }
+    // x₁ = x + m₂ ⊙ a
+    gated_residual_backward<Scalar>(ws.a, ws.m, 2, tt, ws.dx1, ws.g, ws.dm);
+    attn_.backward(ws.sa, rope, ws.g, ws.du);
+    modulate_backward<Scalar>(ws.h1, ws.m, 0, tt, ws.du, ws.dh, ws.dm);
+    norm1_.backward(ws.n1, ws.dh, dx);
+    dx += ws.dx1;
+    mod_.backward(ws.dm, de0);
+  }
+
+ private:
+  dit_block_config cfg_;
+  adaln_modulation<Scalar> mod_;
+  layer_norm<Scalar> norm1_, norm2_, norm3_;
+  self_attention<Scalar> attn_;
+  nn::cross_attention<Scalar> cross_;
+  feed_forward<Scalar> ffn_;
+  bool has_cross_ = true;
+};
+
+}  // namespace wbwam::nn
