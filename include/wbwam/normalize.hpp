@@ -3,5 +3,6 @@
 // Stats files (JSON) are in wbwam/io/stats_json.hpp (target wbwam::json).
 #pragma once
 
+#include "wbwam/normalize/compute_stats.hpp"
 #include "wbwam/normalize/normalizer.hpp"
 #include "wbwam/normalize/stats.hpp"

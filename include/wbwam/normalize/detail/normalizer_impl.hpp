@@ -2,6 +2,7 @@
 // Implementation of wbwam::normalizer (see normalize/normalizer.hpp).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -193,7 +194,9 @@ inline void normalizer::check_chunk(index_t rows, index_t cols, const char* what
 template <class Derived, bool Forward>
 void normalizer::apply_chunk(Eigen::MatrixBase<Derived>& chunk, index_t first, index_t last, const char* what) const {
   Derived& m = chunk.derived();
-  check_chunk(m.rows(), m.cols(), what);
+  // A whole-chunk call needs the full stats width; a dim-range call only needs its own range.
+  const bool whole = first == 0 && last == m.cols();
+  check_chunk(m.rows(), whole ? m.cols() : std::max<index_t>(m.cols(), dim_), what);
   WBWAM_CHECK(0 <= first && first <= last && last <= m.cols(), what, ": expected a dim range within [0, ", m.cols(),
               "], got [", first, ", ", last, ")");
   for (index_t t = 0; t < m.rows(); ++t) {
