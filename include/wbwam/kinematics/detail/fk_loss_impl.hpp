@@ -1,0 +1,277 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Implementation of kinematics/fk_loss.hpp.
+//
+// Gradient: for a body j with root-frame axis ω_j and origin o_j, the geometric Jacobian gives
+//   ∂L/∂q_j = Σ_{links l below j} [ f_l · (ω_j × (p̂_l − o_j)) + τ_l · ω_j ]
+//           = ω_j · ( M_j − o_j × F_j ),   F_j = Σ f_l,  M_j = Σ (p̂_l × f_l + τ_l),
+// with f_l = ∂L/∂p̂_l = c_pos · 2(p̂_l − p_l) and τ_l = c_ori · ∂θ²/∂δ = −2 c_ori · Log(R_l R̂_lᵀ)
+// (a rotation δ of R̂_l in the root frame). F and M are summed over subtrees in one reverse pass
+// over the bodies, so the whole gradient costs O(nq) per configuration instead of 13 Jacobians.
+#pragma once
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+namespace wbwam {
+
+template <KinematicModel Model>
+fk_loss_model<Model>::fk_loss_model(const Model& model, const normalizer& action_normalizer,
+                                    const fk_loss_parameters& parameters, index_t body_offset)
+    : model_(model),
+      normalizer_(action_normalizer),
+      parameters_(parameters),
+      body_offset_(body_offset),
+      frames_(model, std::span<const std::string_view>(fk_loss_links.data(), fk_loss_links.size())) {
+  const fk_loss_parameters& p = parameters_;
+  WBWAM_CHECK(std::isfinite(p.weight) && p.weight >= 0, "fk_loss weight: expected finite and >= 0, got ", p.weight);
+  WBWAM_CHECK(std::isfinite(p.position_scale) && p.position_scale > 0,
+              "fk_loss position_scale: expected finite and > 0, got ", p.position_scale);
+  WBWAM_CHECK(std::isfinite(p.orientation_weight) && p.orientation_weight >= 0,
+              "fk_loss orientation_weight: expected finite and >= 0, got ", p.orientation_weight);
+  WBWAM_CHECK(std::isfinite(p.orientation_scale) && p.orientation_scale > 0,
+              "fk_loss orientation_scale: expected finite and > 0, got ", p.orientation_scale);
+  for (std::size_t g = 0; g < fk_group_count; ++g)
+    WBWAM_CHECK(std::isfinite(p.group_weights[g]) && p.group_weights[g] >= 0, "fk_loss group weight '",
+                fk_group_names[g], "': expected finite and >= 0, got ", p.group_weights[g]);
+  WBWAM_CHECK(std::isfinite(p.clip_threshold) && p.clip_threshold > 0,
+              "fk_loss clip_threshold: expected finite and > 0, got ", p.clip_threshold);
+  for (std::size_t i = 0; i < g1::body_dof; ++i)
+    WBWAM_CHECK(std::isfinite(p.joint_zero[i]), "fk_loss joint_zero['", g1::isaaclab_joint_names[i],
+                "']: expected finite, got ", p.joint_zero[i]);
+  WBWAM_CHECK(action_normalizer.mode() == norm_mode::q01_q99, "fk_loss: expected a q01/q99 action normalizer, got ",
+              to_string(action_normalizer.mode()));
+  WBWAM_CHECK(body_offset >= 0 && action_normalizer.dim() >= body_offset + index_t(g1::body_dof),
+              "fk_loss: expected normalizer stats covering dims [", body_offset, ", ", body_offset + 29, "), got ",
+              action_normalizer.dim(), " dims");
+  WBWAM_CHECK_SIZE(model.nq(), int(g1::body_dof), "fk_loss: model moving-joint count");
+  for (std::size_t i = 0; i < g1::body_dof; ++i) {
+    int found = -1;
+    for (int j = 0; j < model.nq(); ++j)
+      if (model.joint_name(j) == g1::isaaclab_joint_names[i]) found = j;
+    WBWAM_CHECK(found >= 0, "fk_loss: expected the model to have joint '", g1::isaaclab_joint_names[i], "', it has not");
+    model_joint_[i] = found;
+  }
+  const int pelvis = model.frame_id("pelvis");
+  WBWAM_CHECK(model.frame_body(pelvis) < 0, "fk_loss: expected 'pelvis' to be the model's root link");
+  for (std::size_t l = 0; l < fk_link_count; ++l) {
+    link_frame_[l] = model.frame_id(fk_loss_links[l]);
+    for (std::size_t i = 0; i < g1::body_dof; ++i) depends_[l][i] = false;
+    for (int b = model.frame_body(link_frame_[l]); b >= 0; b = model.parent(b))
+      for (std::size_t i = 0; i < g1::body_dof; ++i)
+        if (model_joint_[i] == b) depends_[l][i] = true;
+  }
+}
+
+template <KinematicModel Model>
+fk_loss_data<Model>::fk_loss_data(const fk_loss_model<Model>& loss, index_t max_batch_, index_t max_horizon_)
+    : max_batch(max_batch_),
+      max_horizon(max_horizon_),
+      predicted(loss.model()),
+      target(loss.model()),
+      q_hat(loss.model().nq()),
+      q(loss.model().nq()),
+      force(std::size_t(loss.model().nq())),
+      moment(std::size_t(loss.model().nq())),
+      valid_joint(std::size_t(max_horizon_) * g1::body_dof),
+      valid_link(std::size_t(max_horizon_) * fk_link_count) {
+  WBWAM_CHECK(max_batch_ > 0 && max_horizon_ > 0, "fk_loss_data: expected a positive batch and horizon, got ",
+              max_batch_, " x ", max_horizon_);
+}
+
+template <KinematicModel Model>
+fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
+    const fk_loss_model<Model>& loss, fk_loss_data<Model>& data,
+    const fk_loss_batch<typename Model::scalar_type>& batch, typename Model::scalar_type* grad_v_hat) {
+  using Scalar = typename Model::scalar_type;
+  using std::abs;
+  using std::sqrt;
+  const Model& model = loss.model();
+  const normalizer& norm = loss.action_normalizer();
+  const fk_loss_parameters& p = loss.parameters();
+  const index_t B = batch.batch, T = batch.horizon, D = batch.dim, off = loss.body_offset();
+  constexpr index_t J = index_t(g1::body_dof);
+  constexpr index_t L = index_t(fk_link_count);
+
+  WBWAM_CHECK(B > 0 && T > 0, "fk_loss batch: expected B > 0 and T > 0, got [", B, ", ", T, "]");
+  WBWAM_CHECK(D >= off + J, "fk_loss batch: expected dim >= ", off + J, " (body dims), got ", D);
+  WBWAM_CHECK(B <= data.max_batch && T <= data.max_horizon, "fk_loss: workspace sized for [", data.max_batch, ", ",
+              data.max_horizon, "], got a batch of [", B, ", ", T, "]");
+  WBWAM_CHECK(!norm.step_wise() || T <= norm.horizon(), "fk_loss: step-wise stats have horizon ", norm.horizon(),
+              ", shorter than the action horizon ", T);
+  WBWAM_CHECK(batch.v_hat && batch.y_sigma && batch.sigma && batch.target && batch.action_dim_is_pad &&
+                  batch.action_is_pad && batch.timestep_weight,
+              "fk_loss batch: expected v_hat, y_sigma, sigma, target, action_dim_is_pad, action_is_pad and "
+              "timestep_weight, got a null pointer");
+  if (grad_v_hat != nullptr)
+    for (index_t k = 0; k < B * T * D; ++k) grad_v_hat[k] = Scalar(0);
+
+  const auto& scale = norm.scale();
+  const auto& offset = norm.offset();
+  const double thr = p.clip_threshold;
+  const bool orient = p.orientation_weight > 0;
+  const double inv_ps2 = 1.0 / (p.position_scale * p.position_scale);
+  const double inv_os2 = 1.0 / (p.orientation_scale * p.orientation_scale);
+  const std::span<const int> order = model.eval_order();
+  const std::span<const char> evaluated = loss.frames().bodies();
+
+  fk_loss_result<Scalar> result;
+  fk_loss_metrics& m = result.metrics;
+  Scalar loss_position(0), loss_orientation(0);
+  std::array<double, fk_group_count> valid_total{};
+
+  for (index_t b = 0; b < B; ++b) {
+    const Scalar sigma = batch.sigma[b];
+    const Scalar w_tau = batch.timestep_weight[b];
+    WBWAM_CHECK(is_finite(sigma), "fk_loss sigma[", b, "]: expected finite, got ", value_of(sigma));
+    WBWAM_CHECK(is_finite(w_tau), "fk_loss timestep_weight[", b, "]: expected finite, got ", value_of(w_tau));
+    const Scalar* zero = batch.joint_zero ? batch.joint_zero + b * J : nullptr;
+
+    // Pass 1: which joints and links count (masks and target clipping only; no FK needed).
+    std::array<index_t, fk_group_count> count{};
+    index_t clipped = 0, usable = 0;
+    for (index_t t = 0; t < T; ++t) {
+      const index_t bt = b * T + t, r = norm.stats_row(t);
+      const bool step_pad = batch.action_is_pad[bt] != 0;
+      for (index_t i = 0; i < J; ++i) {
+        const index_t d = off + i;
+        bool ok = !step_pad && batch.action_dim_is_pad[bt * D + d] == 0;
+        if (ok) {
+          const Scalar x = batch.target[bt * J + i];
+          WBWAM_CHECK(is_finite(x), "fk_loss target[", b, ", ", t, ", ", i, "] ('", g1::isaaclab_joint_names[std::size_t(i)],
+                      "'): expected finite, got ", value_of(x));
+          ++usable;
+          if (abs(value_of(x) * scale(r, d) + offset(r, d)) > thr) {
+            ++clipped;
+            ok = false;
+          }
+        }
+        data.valid_joint[std::size_t(t * J + i)] = ok;
+      }
+      for (index_t l = 0; l < L; ++l) {
+        bool ok = true;
+        for (index_t i = 0; i < J && ok; ++i)
+          if (loss.depends(std::size_t(l), std::size_t(i)) && !data.valid_joint[std::size_t(t * J + i)]) ok = false;
+        data.valid_link[std::size_t(t * L + l)] = ok;
+        if (ok) ++count[std::size_t(fk_loss_link_groups[std::size_t(l)])];
+      }
+    }
+    if (zero != nullptr)
+      for (index_t i = 0; i < J; ++i)
+        WBWAM_CHECK(is_finite(zero[i]), "fk_loss joint_zero[", b, ", ", i, "]: expected finite, got ", value_of(zero[i]));
+
+    std::array<Scalar, fk_group_count> c_pos, c_ori, S_pos, S_ori;
+    for (std::size_t g = 0; g < fk_group_count; ++g) {
+      const double n = double(count[g] > 0 ? count[g] : 1);
+      c_pos[g] = Scalar(p.weight * p.group_weights[g] * inv_ps2 / (double(B) * n)) * w_tau;
+      c_ori[g] = Scalar(p.weight * p.orientation_weight * p.group_weights[g] * inv_os2 / (double(B) * n)) * w_tau;
+      S_pos[g] = Scalar(0);
+      S_ori[g] = Scalar(0);
+    }
+
+    // Pass 2: FK of q̂ and q at every step, errors, and the reverse pass for the gradient.
+    for (index_t t = 0; t < T; ++t) {
+      const index_t bt = b * T + t, r = norm.stats_row(t);
+      bool any_link = false;
+      for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t(t * L + l)];
+      if (!any_link) continue;  // nothing to compare at this step; gradient stays 0
+      for (index_t i = 0; i < J; ++i) {
+        const int j = loss.model_joint(std::size_t(i));
+        if (!data.valid_joint[std::size_t(t * J + i)]) {
+          data.q_hat(j) = Scalar(0);
+          data.q(j) = Scalar(0);
+          continue;
+        }
+        const index_t d = off + i;
+        const Scalar y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
+        WBWAM_CHECK(is_finite(y) && is_finite(v), "fk_loss y_sigma/v_hat[", b, ", ", t, ", ", d,
+                    "]: expected finite, got ", value_of(y), " / ", value_of(v));
+        const Scalar q_zero = zero ? zero[i] : Scalar(p.joint_zero[std::size_t(i)]);
+        const Scalar x0_hat = y - sigma * v;
+        data.q_hat(j) = (x0_hat - Scalar(offset(r, d))) / Scalar(scale(r, d)) + q_zero;
+        data.q(j) = batch.target[bt * J + i] + q_zero;
+      }
+      forward_kinematics(model, data.predicted, data.q_hat, loss.frames());
+      forward_kinematics(model, data.target, data.q, loss.frames());
+      if (grad_v_hat != nullptr)
+        for (std::size_t j = 0; j < data.force.size(); ++j) {
+          data.force[j].setZero();
+          data.moment[j].setZero();
+        }
+      for (index_t l = 0; l < L; ++l) {
+        if (!data.valid_link[std::size_t(t * L + l)]) continue;
+        const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
+        const int f = loss.link_frame(std::size_t(l));
+        const transform<Scalar>& X_hat = data.predicted.X_root_frame[std::size_t(f)];
+        const transform<Scalar>& X = data.target.X_root_frame[std::size_t(f)];
+        const vector3<Scalar> e = X_hat.p - X.p;
+        S_pos[g] += e.squaredNorm();
+        vector3<Scalar> tau = vector3<Scalar>::Zero();
+        if (orient) {
+          S_ori[g] += rotation_angle_squared(X_hat.R, X.R);
+          if (grad_v_hat != nullptr) tau = c_ori[g] * rotation_angle_squared_gradient(X_hat.R, X.R);
+        }
+        const int body = model.frame_body(f);
+        if (grad_v_hat != nullptr && body >= 0) {
+          const vector3<Scalar> force = (Scalar(2) * c_pos[g]) * e;
+          data.force[std::size_t(body)] += force;
+          data.moment[std::size_t(body)] += X_hat.p.cross(force) + tau;
+        }
+      }
+      if (grad_v_hat == nullptr) continue;
+      for (std::size_t k = order.size(); k-- > 0;) {
+        const int j = order[k];
+        Scalar dq(0);
+        if (evaluated[std::size_t(j)]) {
+          const transform<Scalar>& X_j = data.predicted.X_root_body[std::size_t(j)];
+          const vector3<Scalar> omega = X_j.R * model.joint_axis(j);
+          dq = omega.dot(data.moment[std::size_t(j)] - X_j.p.cross(data.force[std::size_t(j)]));
+          const int parent = model.parent(j);
+          if (parent >= 0) {
+            data.force[std::size_t(parent)] += data.force[std::size_t(j)];
+            data.moment[std::size_t(parent)] += data.moment[std::size_t(j)];
+          }
+        }
+        data.q_hat(j) = dq;  // q̂ is no longer needed: reuse it for ∂L/∂q̂ (model order)
+      }
+      for (index_t i = 0; i < J; ++i) {
+        if (!data.valid_joint[std::size_t(t * J + i)]) continue;
+        const index_t d = off + i;
+        // x̂0 = y − σ v̂,  q̂ = (x̂0 − offset)/scale + zero  ⇒  ∂q̂/∂v̂ = −σ/scale.
+        grad_v_hat[bt * D + d] = -sigma / Scalar(scale(r, d)) * data.q_hat(loss.model_joint(std::size_t(i)));
+      }
+    }
+
+    // Per-sample terms and metrics (reference: count.clamp_min(1), RMSE averaged over samples).
+    Scalar P(0), O(0);
+    for (std::size_t g = 0; g < fk_group_count; ++g) {
+      const double n = double(count[g] > 0 ? count[g] : 1);
+      const Scalar mean_pos = S_pos[g] / Scalar(n), mean_ori = S_ori[g] / Scalar(n);
+      P += Scalar(p.group_weights[g] * inv_ps2) * mean_pos;
+      O += Scalar(p.group_weights[g] * inv_os2) * mean_ori;
+      m.rmse_m[g] += std::sqrt(double(value_of(mean_pos))) / double(B);
+      m.orientation_rmse_deg[g] += std::sqrt(double(value_of(mean_ori))) * (180.0 / std::numbers::pi) / double(B);
+      valid_total[g] += double(count[g]);
+    }
+    loss_position += w_tau * P / Scalar(double(B));
+    loss_orientation += w_tau * O / Scalar(double(B));
+    m.clipped_joint_ratio += double(clipped) / double(usable > 0 ? usable : 1) / double(B);
+  }
+  for (std::size_t g = 0; g < fk_group_count; ++g) {
+    std::size_t links = 0;
+    for (fk_group lg : fk_loss_link_groups) links += std::size_t(lg) == g;
+    m.valid_ratio[g] = valid_total[g] / (double(B) * double(T) * double(links));
+  }
+  if (!orient) {
+    loss_orientation = Scalar(0);
+    m.orientation_rmse_deg = {};
+  }
+  m.loss_fk_position = double(value_of(loss_position));
+  m.loss_fk_orientation = double(value_of(loss_orientation));
+  result.loss = Scalar(p.weight) * (loss_position + Scalar(p.orientation_weight) * loss_orientation);
+  m.loss_fk = double(value_of(loss_position + Scalar(p.orientation_weight) * loss_orientation));
+  m.loss_fk_weighted = double(value_of(result.loss));
+  return result;
+}
+
+}  // namespace wbwam
