@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Input checks shared by the mask strategies, the video loss and the mask builder.
+#pragma once
+
+#include <cmath>
+#include <span>
+
+#include "wbwam/backend/concepts.hpp"
+#include "wbwam/config.hpp"
+#include "wbwam/core/scalar.hpp"
+
+namespace wbwam {
+
+template <TensorBackend Backend>
+void check_binary_mask(typename Backend::const_view mask, const char* what) {
+  const shape3 s = Backend::shape(mask);
+  for (index_t b = 0; b < s.batch; ++b)
+    for (index_t t = 0; t < s.horizon; ++t)
+      for (index_t d = 0; d < s.dim; ++d) {
+        const auto m = value_of(Backend::at(mask, b, t, d));
+        WBWAM_CHECK(m == 0 || m == 1, what, ": expected mask entries 0 or 1, got ", m, " at [", b, ", ", t, ", ", d,
+                    "]");
+      }
+}
+
+namespace detail {
+
+template <TensorBackend Backend>
+void check_finite(typename Backend::const_view x, const char* what) {
+  if (Backend::all_finite(x)) [[likely]]
+    return;
+  const shape3 s = Backend::shape(x);
+  for (index_t b = 0; b < s.batch; ++b)
+    for (index_t t = 0; t < s.horizon; ++t)
+      for (index_t d = 0; d < s.dim; ++d)
+        WBWAM_CHECK(is_finite(Backend::at(x, b, t, d)), what, ": expected finite values, got ",
+                    value_of(Backend::at(x, b, t, d)), " at [", b, ", ", t, ", ", d, "]");
+}
+
+template <class Scalar>
+void check_weights(std::span<const Scalar> w, index_t batch) {
+  WBWAM_CHECK_SIZE(static_cast<index_t>(w.size()), batch, "loss weights w(sigma_b) per sample");
+  for (std::size_t b = 0; b < w.size(); ++b)
+    WBWAM_CHECK(is_finite(w[b]) && value_of(w[b]) >= 0, "loss weight w(sigma_b) of sample ", b,
+                ": expected a finite value >= 0, got ", value_of(w[b]));
+}
+
+/// Shared checks of every loss: matching non-empty shapes, binary mask (optional), finite v̂ and u,
+/// one finite non-negative weight per sample.
+template <TensorBackend Backend>
+shape3 check_loss_inputs(typename Backend::const_view v_hat, typename Backend::const_view u,
+                         typename Backend::const_view mask, std::span<const typename Backend::scalar> w,
+                         typename Backend::view grad, bool check_mask_values) {
+  const shape3 s = Backend::shape(v_hat);
+  WBWAM_CHECK(s.size() > 0, "action loss: expected a non-empty [B, T, D] prediction, got ", s);
+  check_shape(Backend::shape(u), s, "action loss target u");
+  check_shape(Backend::shape(mask), s, "action loss mask");
+  check_shape(Backend::shape(typename Backend::const_view(grad)), s, "action loss gradient");
+  if (check_mask_values) check_binary_mask<Backend>(mask, "action loss mask");
+  check_finite<Backend>(v_hat, "action loss prediction v_hat");
+  check_finite<Backend>(u, "action loss target u");
+  check_weights(w, s.batch);
+  return s;
+}
+
+template <TensorBackend Backend>
+void check_prepare_inputs(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
+                          typename Backend::const_view mask, bool check_mask_values) {
+  const shape3 s = Backend::shape(mask);
+  check_shape(Backend::shape(typename Backend::const_view(y0)), s, "clean action y0");
+  check_shape(Backend::shape(typename Backend::const_view(y_sigma)), s, "noisy action y_sigma");
+  check_shape(Backend::shape(typename Backend::const_view(u)), s, "target u");
+  if (check_mask_values) check_binary_mask<Backend>(mask, "action mask");
+  check_finite<Backend>(y0, "clean action y0");
+  check_finite<Backend>(y_sigma, "noisy action y_sigma");
+  check_finite<Backend>(u, "target u");
+}
+
+}  // namespace detail
+}  // namespace wbwam
