@@ -8,7 +8,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
+#include <type_traits>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "wbwam/config.hpp"
 #include "wbwam/kinematics/forward_kinematics.hpp"
@@ -110,7 +113,9 @@ class fk_loss_model {
   /// link_frame(l): the model's frame id of fk_loss_links[l].
   int link_frame(std::size_t l) const { return link_frame_[l]; }
   /// depends(l, i): fk_loss_links[l]'s chain contains IsaacLab joint i.
-  bool depends(std::size_t l, std::size_t i) const { return depends_[l][i]; }
+  bool depends(std::size_t l, std::size_t i) const { return (chain_mask_[l] >> i) & 1u; }
+  /// Bit i set: fk_loss_links[l]'s chain contains IsaacLab joint i.
+  std::uint32_t chain_mask(std::size_t l) const { return chain_mask_[l]; }
   const frame_selection& frames() const { return frames_; }
 
  private:
@@ -120,7 +125,7 @@ class fk_loss_model {
   index_t body_offset_;
   std::array<int, g1::body_dof> model_joint_{};
   std::array<int, fk_link_count> link_frame_{};
-  std::array<std::array<bool, g1::body_dof>, fk_link_count> depends_{};
+  std::array<std::uint32_t, fk_link_count> chain_mask_{};
   frame_selection frames_;
 };
 
@@ -132,8 +137,10 @@ struct fk_loss_data {
   fk_loss_data(const fk_loss_model<Model>& loss, index_t max_batch, index_t max_horizon);
 
   index_t max_batch, max_horizon;
+  using configuration = std::conditional_t<CompileTimeKinematicModel<Model>, typename Model::configuration_type,
+                                           Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
   typename Model::data_type predicted, target;  ///< FK of q̂ and of the clean q
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> q_hat, q;  ///< model order
+  configuration q_hat, q;                       ///< model order
   std::vector<vector3<Scalar>> force, moment;         ///< per body: subtree sums (reverse pass)
   std::vector<std::uint8_t> valid_joint;              ///< [T, 29] for the current sample
   std::vector<std::uint8_t> valid_link;               ///< [T, 13]
@@ -173,13 +180,9 @@ Scalar rotation_angle_squared(const matrix3<Scalar>& R_hat, const matrix3<Scalar
 /// Smooth at identity (0 there).
 template <class Scalar>
 vector3<Scalar> rotation_angle_squared_gradient(const matrix3<Scalar>& R_hat, const matrix3<Scalar>& R) {
-  const matrix3<Scalar> E = R * R_hat.transpose();
-  vector3<Scalar> k;
-  Scalar k_norm;
-  const Scalar theta = detail::geodesic_angle(E, k, k_norm);
-  if (!(value_of(k_norm) > 0)) return vector3<Scalar>::Zero();
-  const Scalar factor = Scalar(-2) * theta / k_norm;
-  return factor * k;
+  vector3<Scalar> gradient;
+  (void)detail::geodesic_squared_and_gradient(R_hat, R, gradient);
+  return gradient;
 }
 
 }  // namespace wbwam

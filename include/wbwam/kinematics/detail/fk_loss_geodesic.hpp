@@ -30,4 +30,21 @@ Scalar geodesic_angle(const matrix3<Scalar>& M, vector3<Scalar>& k, Scalar& k_no
   return atan2(sine, cosine);
 }
 
+/// θ² for M = R̂ᵀR, and ∂θ²/∂δ (R̂ ← exp([δ]×)R̂) = −2·Log(R R̂ᵀ) in one evaluation: since
+/// R R̂ᵀ = R̂ M R̂ᵀ, its angle is θ and its axis vector vee(E − Eᵀ) = R̂ · vee(M − Mᵀ).
+template <class Scalar>
+Scalar geodesic_squared_and_gradient(const matrix3<Scalar>& R_hat, const matrix3<Scalar>& R, vector3<Scalar>& gradient) {
+  const matrix3<Scalar> M = R_hat.transpose() * R;
+  vector3<Scalar> k;
+  Scalar k_norm;
+  const Scalar theta = geodesic_angle(M, k, k_norm);
+  if (value_of(k_norm) > 0) {
+    const Scalar factor = Scalar(-2) * theta / k_norm;
+    gradient.noalias() = R_hat * (factor * k);
+  } else {
+    gradient.setZero();
+  }
+  return theta * theta;
+}
+
 }  // namespace wbwam::detail

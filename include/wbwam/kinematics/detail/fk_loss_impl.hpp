@@ -14,6 +14,25 @@
 #include <string>
 
 namespace wbwam {
+namespace detail {
+
+/// FK of the 13 loss links: the unrolled compile-time frame list for generated models (a G1
+/// model without these links does not compile), the run-time selection otherwise.
+template <KinematicModel Model, class Data, class Q>
+inline void fk_loss_forward(const fk_loss_model<Model>& loss, Data& data, const Q& q) {
+  if constexpr (CompileTimeKinematicModel<Model>) {
+    using links = frame_set<typename Model::spec, "left_shoulder_roll_link", "left_elbow_link", "left_wrist_yaw_link",
+                            "right_shoulder_roll_link", "right_elbow_link", "right_wrist_yaw_link",
+                            "left_hip_roll_link", "left_knee_link", "left_ankle_roll_link", "right_hip_roll_link",
+                            "right_knee_link", "right_ankle_roll_link", "torso_link">;
+    static_assert(links::size == fk_link_count);
+    forward_kinematics(loss.model(), data, q, links{});
+  } else {
+    forward_kinematics(loss.model(), data, q, loss.frames());
+  }
+}
+
+}  // namespace detail
 
 template <KinematicModel Model>
 fk_loss_model<Model>::fk_loss_model(const Model& model, const normalizer& action_normalizer,
@@ -56,10 +75,10 @@ fk_loss_model<Model>::fk_loss_model(const Model& model, const normalizer& action
   WBWAM_CHECK(model.frame_body(pelvis) < 0, "fk_loss: expected 'pelvis' to be the model's root link");
   for (std::size_t l = 0; l < fk_link_count; ++l) {
     link_frame_[l] = model.frame_id(fk_loss_links[l]);
-    for (std::size_t i = 0; i < g1::body_dof; ++i) depends_[l][i] = false;
+    chain_mask_[l] = 0;
     for (int b = model.frame_body(link_frame_[l]); b >= 0; b = model.parent(b))
       for (std::size_t i = 0; i < g1::body_dof; ++i)
-        if (model_joint_[i] == b) depends_[l][i] = true;
+        if (model_joint_[i] == b) chain_mask_[l] |= std::uint32_t(1) << i;
   }
 }
 
@@ -148,10 +167,11 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
         }
         data.valid_joint[std::size_t(t * J + i)] = ok;
       }
+      std::uint32_t excluded = 0;  // bit i: IsaacLab joint i is invalid or clipped at this step
+      for (index_t i = 0; i < J; ++i)
+        if (!data.valid_joint[std::size_t(t * J + i)]) excluded |= std::uint32_t(1) << i;
       for (index_t l = 0; l < L; ++l) {
-        bool ok = true;
-        for (index_t i = 0; i < J && ok; ++i)
-          if (loss.depends(std::size_t(l), std::size_t(i)) && !data.valid_joint[std::size_t(t * J + i)]) ok = false;
+        const bool ok = (loss.chain_mask(std::size_t(l)) & excluded) == 0;
         data.valid_link[std::size_t(t * L + l)] = ok;
         if (ok) ++count[std::size_t(fk_loss_link_groups[std::size_t(l)])];
       }
@@ -191,8 +211,8 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
         data.q_hat(j) = (x0_hat - Scalar(offset(r, d))) / Scalar(scale(r, d)) + q_zero;
         data.q(j) = batch.target[bt * J + i] + q_zero;
       }
-      forward_kinematics(model, data.predicted, data.q_hat, loss.frames());
-      forward_kinematics(model, data.target, data.q, loss.frames());
+      detail::fk_loss_forward(loss, data.predicted, data.q_hat);
+      detail::fk_loss_forward(loss, data.target, data.q);
       if (grad_v_hat != nullptr)
         for (std::size_t j = 0; j < data.force.size(); ++j) {
           data.force[j].setZero();
@@ -208,8 +228,9 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
         S_pos[g] += e.squaredNorm();
         vector3<Scalar> tau = vector3<Scalar>::Zero();
         if (orient) {
-          S_ori[g] += rotation_angle_squared(X_hat.R, X.R);
-          if (grad_v_hat != nullptr) tau = c_ori[g] * rotation_angle_squared_gradient(X_hat.R, X.R);
+          vector3<Scalar> dtheta2;
+          S_ori[g] += detail::geodesic_squared_and_gradient(X_hat.R, X.R, dtheta2);
+          tau = c_ori[g] * dtheta2;
         }
         const int body = model.frame_body(f);
         if (grad_v_hat != nullptr && body >= 0) {
