@@ -14,3 +14,9 @@ if(TARGET wbwam_cli)
   add_test(NAME flow_cli_json COMMAND flow_cli_check $<TARGET_FILE:wbwam_cli>)
   set_tests_properties(flow_cli_json PROPERTIES LABELS unit)
 endif()
+
+# The flow_sampling example checks its own observed orders and exits non-zero when they are off.
+if(TARGET flow_sampling)
+  add_test(NAME flow_sampling_example COMMAND flow_sampling)
+  set_tests_properties(flow_sampling_example PROPERTIES LABELS example)
+endif()
