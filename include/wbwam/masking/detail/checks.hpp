@@ -2,8 +2,11 @@
 // Input checks shared by the mask strategies, the video loss and the mask builder.
 #pragma once
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <span>
+#include <type_traits>
 
 #include "wbwam/backend/concepts.hpp"
 #include "wbwam/config.hpp"
@@ -14,6 +17,16 @@ namespace wbwam {
 template <TensorBackend Backend>
 void check_binary_mask(typename Backend::const_view mask, const char* what) {
   const shape3 s = Backend::shape(mask);
+  // Fast pass without early exit (vectorizable); the slow pass only runs to name the bad entry.
+  bool ok = true;
+  for (index_t b = 0; b < s.batch; ++b)
+    for (index_t t = 0; t < s.horizon; ++t)
+      for (index_t d = 0; d < s.dim; ++d) {
+        const auto m = value_of(Backend::at(mask, b, t, d));
+        ok &= (m == 0) | (m == 1);
+      }
+  if (ok) [[likely]]
+    return;
   for (index_t b = 0; b < s.batch; ++b)
     for (index_t t = 0; t < s.horizon; ++t)
       for (index_t d = 0; d < s.dim; ++d) {
@@ -24,6 +37,37 @@ void check_binary_mask(typename Backend::const_view mask, const char* what) {
 }
 
 namespace detail {
+
+/// Finite test that vectorizes: exponent bits not all ones (double / float), else is_finite.
+template <class Scalar>
+bool finite_fast(const Scalar& x) {
+  if constexpr (std::is_same_v<Scalar, double>) {
+    return (std::bit_cast<std::uint64_t>(x) & 0x7ff0000000000000ULL) != 0x7ff0000000000000ULL;
+  } else if constexpr (std::is_same_v<Scalar, float>) {
+    return (std::bit_cast<std::uint32_t>(x) & 0x7f800000U) != 0x7f800000U;
+  } else {
+    return is_finite(x);
+  }
+}
+
+/// One fused pass over up to four same-shaped tensors: true when `mask` (if check_mask) is 0/1 and every
+/// entry of a, b, c is finite. No early exit, so the common (valid) case is a single streaming pass; the
+/// callers rerun the precise checks only to word the error.
+template <TensorBackend Backend>
+bool scan_inputs(typename Backend::const_view mask, bool check_mask, typename Backend::const_view a,
+                 typename Backend::const_view b, typename Backend::const_view c) {
+  const shape3 s = Backend::shape(mask);
+  bool ok = true;
+  for (index_t i = 0; i < s.batch; ++i)
+    for (index_t t = 0; t < s.horizon; ++t)
+      for (index_t d = 0; d < s.dim; ++d) {
+        const auto m = value_of(Backend::at(mask, i, t, d));
+        ok &= !check_mask | (m == 0) | (m == 1);
+        ok &= finite_fast(Backend::at(a, i, t, d)) & finite_fast(Backend::at(b, i, t, d)) &
+              finite_fast(Backend::at(c, i, t, d));
+      }
+  return ok;
+}
 
 template <TensorBackend Backend>
 void check_finite(typename Backend::const_view x, const char* what) {
@@ -56,9 +100,11 @@ shape3 check_loss_inputs(typename Backend::const_view v_hat, typename Backend::c
   check_shape(Backend::shape(u), s, "action loss target u");
   check_shape(Backend::shape(mask), s, "action loss mask");
   check_shape(Backend::shape(typename Backend::const_view(grad)), s, "action loss gradient");
-  if (check_mask_values) check_binary_mask<Backend>(mask, "action loss mask");
-  check_finite<Backend>(v_hat, "action loss prediction v_hat");
-  check_finite<Backend>(u, "action loss target u");
+  if (!scan_inputs<Backend>(mask, check_mask_values, v_hat, u, u)) [[unlikely]] {
+    if (check_mask_values) check_binary_mask<Backend>(mask, "action loss mask");
+    check_finite<Backend>(v_hat, "action loss prediction v_hat");
+    check_finite<Backend>(u, "action loss target u");
+  }
   check_weights(w, s.batch);
   return s;
 }
@@ -70,10 +116,12 @@ void check_prepare_inputs(typename Backend::view y0, typename Backend::view y_si
   check_shape(Backend::shape(typename Backend::const_view(y0)), s, "clean action y0");
   check_shape(Backend::shape(typename Backend::const_view(y_sigma)), s, "noisy action y_sigma");
   check_shape(Backend::shape(typename Backend::const_view(u)), s, "target u");
-  if (check_mask_values) check_binary_mask<Backend>(mask, "action mask");
-  check_finite<Backend>(y0, "clean action y0");
-  check_finite<Backend>(y_sigma, "noisy action y_sigma");
-  check_finite<Backend>(u, "target u");
+  if (!scan_inputs<Backend>(mask, check_mask_values, y0, y_sigma, u)) [[unlikely]] {
+    if (check_mask_values) check_binary_mask<Backend>(mask, "action mask");
+    check_finite<Backend>(y0, "clean action y0");
+    check_finite<Backend>(y_sigma, "noisy action y_sigma");
+    check_finite<Backend>(u, "target u");
+  }
 }
 
 }  // namespace detail
