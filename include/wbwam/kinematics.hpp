@@ -8,3 +8,5 @@
 #include "wbwam/kinematics/model.hpp"
 #include "wbwam/kinematics/forward_kinematics.hpp"
 #include "wbwam/kinematics/jacobian.hpp"
+#include "wbwam/kinematics/simd.hpp"
+#include "wbwam/kinematics/batch.hpp"

@@ -3,13 +3,11 @@
 # check, the variant models and the CLI test need urdfdom (wbwam::urdf) and KDL.
 
 wbwam_add_test(test_kinematics_core SOURCES reference_values_test.cpp scalar_types_test.cpp bad_input_test.cpp)
-foreach(t jacobian no_malloc batch)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cpp)  # DEVGUARD
-    wbwam_add_test(test_kinematics_${t} SOURCES ${t}_test.cpp)
-  endif()
-endforeach()
+wbwam_add_test(test_kinematics_jacobian SOURCES jacobian_test.cpp)
+wbwam_add_test(test_kinematics_no_malloc SOURCES no_malloc_test.cpp alloc_counter.cpp)
+wbwam_add_test(test_kinematics_batch SOURCES batch_test.cpp)
 
-if(TARGET wbwam::urdf AND TARGET wbwam_urdf2hpp AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/kdl_oracle_test.cpp)  # DEVGUARD
+if(TARGET wbwam::urdf AND TARGET wbwam_urdf2hpp)
   # Variants are one generator run away: generate them at build time and test them.
   set(_gen ${CMAKE_CURRENT_BINARY_DIR}/generated/wbwam/robots)
   set(_variants g1_29dof_mode_15 g1_29dof_lock_waist_rev_1_0 g1_29dof)
