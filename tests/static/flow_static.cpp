@@ -94,7 +94,7 @@ struct solver_without_order {
   template <class St>
   void step(St&) const {}
 };
-static_assert(!OdeSolver<solver_without_order> && !OdeSolver<int>);
+static_assert(solver_without_order::name[0] == 'x' && !OdeSolver<solver_without_order> && !OdeSolver<int>);
 
 using EB = eigen_backend<double>;
 static_assert(VelocityField<gaussian_mixture_field<EB>, EB>);
