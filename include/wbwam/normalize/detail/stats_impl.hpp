@@ -22,9 +22,13 @@ inline void check_ordered(const normalization_stats::table& lo, const normalizat
                           const char* lo_name, const char* hi_name) {
   if (lo.size() == 0 || hi.size() == 0) return;
   for (index_t r = 0; r < lo.rows(); ++r)
-    for (index_t d = 0; d < lo.cols(); ++d)
+    for (index_t d = 0; d < lo.cols(); ++d) {
       WBWAM_CHECK(lo(r, d) <= hi(r, d), "normalization stats at row ", r, ", dim ", d, ": expected ", lo_name,
                   " <= ", hi_name, ", got ", lo_name, " = ", lo(r, d), " > ", hi_name, " = ", hi(r, d));
+      WBWAM_CHECK(std::isfinite(hi(r, d) - lo(r, d)), "normalization stats at row ", r, ", dim ", d, ": expected a ",
+                  "finite range ", hi_name, " - ", lo_name, ", got ", hi_name, " = ", hi(r, d), ", ", lo_name, " = ",
+                  lo(r, d));
+    }
 }
 
 }  // namespace detail

@@ -1,0 +1,34 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// libFuzzer target for the stats loader: any input either loads into valid stats (which must then
+// build a normalizer, serialize and re-load to identical stats) or fails with wbwam::error. Any other
+// exception, crash, sanitizer report or leak is a bug.
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string_view>
+
+#include "wbwam/io/stats_json.hpp"
+#include "wbwam/normalize/normalizer.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  wbwam::normalization_stats s;
+  try {
+    s = wbwam::stats_from_json(text);
+  } catch (const wbwam::error&) {
+    return 0;  // rejected with the one error type: fine
+  }
+  // Accepted: everything downstream must work without throwing.
+  const wbwam::normalizer n(s);
+  if (n.dim() > 0 && n.dim() < 4096) {
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> chunk =
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Constant(1, n.dim(), 0.25);
+    n.normalize(chunk);
+    n.unnormalize(chunk);
+  }
+  const wbwam::normalization_stats back = wbwam::stats_from_json(wbwam::stats_to_json(s));
+  if (back.mode != s.mode || back.dim != s.dim || back.horizon != s.horizon || back.q01 != s.q01 ||
+      back.q99 != s.q99 || back.mean != s.mean || back.std != s.std || back.min != s.min || back.max != s.max)
+    std::abort();  // the writer and the reader disagree
+  return 0;
+}
