@@ -18,14 +18,14 @@ template <TensorBackend Backend>
 void check_binary_mask(typename Backend::const_view mask, const char* what) {
   const shape3 s = Backend::shape(mask);
   // Fast pass without early exit (vectorizable); the slow pass only runs to name the bad entry.
-  bool ok = true;
+  unsigned ok = 1;
   for (index_t b = 0; b < s.batch; ++b)
     for (index_t t = 0; t < s.horizon; ++t)
       for (index_t d = 0; d < s.dim; ++d) {
         const auto m = value_of(Backend::at(mask, b, t, d));
-        ok &= (m == 0) | (m == 1);
+        ok &= static_cast<unsigned>(m == 0) | static_cast<unsigned>(m == 1);
       }
-  if (ok) [[likely]]
+  if (ok != 0) [[likely]]
     return;
   for (index_t b = 0; b < s.batch; ++b)
     for (index_t t = 0; t < s.horizon; ++t)
@@ -57,16 +57,19 @@ template <TensorBackend Backend>
 bool scan_inputs(typename Backend::const_view mask, bool check_mask, typename Backend::const_view a,
                  typename Backend::const_view b, typename Backend::const_view c) {
   const shape3 s = Backend::shape(mask);
-  bool ok = true;
+  unsigned ok = 1;  // unsigned, not bool: branch-free accumulation
+  const unsigned any_mask = check_mask ? 0U : 1U;
   for (index_t i = 0; i < s.batch; ++i)
     for (index_t t = 0; t < s.horizon; ++t)
       for (index_t d = 0; d < s.dim; ++d) {
         const auto m = value_of(Backend::at(mask, i, t, d));
-        ok &= !check_mask | (m == 0) | (m == 1);
-        ok &= finite_fast(Backend::at(a, i, t, d)) & finite_fast(Backend::at(b, i, t, d)) &
-              finite_fast(Backend::at(c, i, t, d));
+        const unsigned binary = static_cast<unsigned>(m == 0) | static_cast<unsigned>(m == 1);
+        const unsigned fa = static_cast<unsigned>(finite_fast(Backend::at(a, i, t, d)));
+        const unsigned fb = static_cast<unsigned>(finite_fast(Backend::at(b, i, t, d)));
+        const unsigned fc = static_cast<unsigned>(finite_fast(Backend::at(c, i, t, d)));
+        ok &= (any_mask | binary) & fa & fb & fc;
       }
-  return ok;
+  return ok != 0;
 }
 
 template <TensorBackend Backend>
