@@ -9,6 +9,9 @@
 //   taskset -c 1 build/benchmarks/flow/bench_flow
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
+#include <map>
+#include <string>
 #include <vector>
 
 #include "wbwam/backend/eigen.hpp"
@@ -89,4 +92,43 @@ BENCHMARK(BM_raw_loop_euler20<double>)->Arg(1)->Arg(16);
 BENCHMARK(BM_wbwam_integrate_euler20<wbwam::eigen_backend<double>>)->Arg(1)->Arg(16);
 BENCHMARK(BM_wbwam_integrate_euler20<wbwam::plain_backend<double>>)->Arg(1)->Arg(16);
 
+/// Console output as usual, plus the library / raw-loop CPU-time ratio of every pair at the end.
+class ratio_reporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      const bool plain_run = r.run_type == Run::RT_Iteration;
+      const bool median = r.run_type == Run::RT_Aggregate && r.aggregate_name == "median";
+      if (plain_run || median) cpu_ns_[r.run_name.str()] = r.GetAdjustedCPUTime();
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  void print_ratios() const {
+    std::printf("\nlibrary / raw loop (CPU time, same 20 Euler steps on the same grid):\n");
+    const char* pairs[][2] = {
+        {"BM_wbwam_integrate_euler20<wbwam::eigen_backend<float>>", "BM_raw_loop_euler20<float>"},
+        {"BM_wbwam_integrate_euler20<wbwam::eigen_backend<double>>", "BM_raw_loop_euler20<double>"},
+        {"BM_wbwam_integrate_euler20<wbwam::plain_backend<double>>", "BM_raw_loop_euler20<double>"}};
+    for (const auto& p : pairs)
+      for (const char* arg : {"/1", "/16"}) {
+        const auto a = cpu_ns_.find(std::string(p[0]) + arg), b = cpu_ns_.find(std::string(p[1]) + arg);
+        if (a != cpu_ns_.end() && b != cpu_ns_.end())
+          std::printf("  %-60s %6.3f\n", (std::string(p[0]) + arg).c_str(), a->second / b->second);
+      }
+  }
+
+ private:
+  std::map<std::string, double> cpu_ns_;
+};
+
 }  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  ratio_reporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  reporter.print_ratios();
+  benchmark::Shutdown();
+  return 0;
+}

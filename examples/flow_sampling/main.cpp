@@ -123,12 +123,14 @@ int main() {
                                 run(wbwam::midpoint{}, shifted, noise), run(wbwam::rk4{}, shifted, noise)};
   const result on_linear[4] = {run(wbwam::euler{}, linear, noise), run(wbwam::heun{}, linear, noise),
                                run(wbwam::midpoint{}, linear, noise), run(wbwam::rk4{}, linear, noise)};
-  bool ok = print_table("shifted grid (s = 5, sigma_k = phi_5(1 - k/N), the WB-WAM reference)", on_shifted, names, orders);
+  bool ok =
+      print_table("shifted grid (s = 5, sigma_k = phi_5(1 - k/N), the WB-WAM reference)", on_shifted, names, orders);
   ok = print_table("linear grid (sigma_k = 1 - k/N)", on_linear, names, orders) && ok;
-  std::printf("\nnominal orders: euler 1, heun 2, midpoint 2, rk4 4. On this affine (linear-Gaussian) flow the\n"
-              "midpoint rule is observed at order 3; on a nonlinear field it is order 2 (tests/flow/solver_test.cpp).\n"
-              "The shifted grid spends its steps near sigma = 1 and ends with one long jump (0.208 for N = 20), so\n"
-              "at small N it is less accurate than the linear grid for this field.\n");
+  std::printf(
+      "\nnominal orders: euler 1, heun 2, midpoint 2, rk4 4. On this affine (linear-Gaussian) flow the\n"
+      "midpoint rule is observed at order 3; on a nonlinear field it is order 2 (tests/flow/solver_test.cpp).\n"
+      "The shifted grid spends its steps near sigma = 1 and ends with one long jump (0.208 for N = 20), so\n"
+      "at small N it is less accurate than the linear grid for this field.\n");
 
   const wbwam::gaussian_mixture_1d mix({0.3, 0.7}, {-2.0, 1.5}, {0.3, 0.5});
   std::printf("\nGaussian mixture 0.3 N(-2, 0.3^2) + 0.7 N(1.5, 0.5^2), 20000 samples from noise:\n");
@@ -141,9 +143,10 @@ int main() {
   std::printf("  %-34s %10.4f %10.4f %14.4f\n", "rk4, 100 shifted steps", rk100.mean, rk100.variance,
               rk100.left_fraction);
   const double se = 4.0 * std::sqrt(mix.data_variance() / 20000.0);
-  const bool mixture_ok = std::fabs(rk100.mean - mix.data_mean()) < se &&
-                          std::fabs(rk100.variance - mix.data_variance()) < 5.0 * std::sqrt(2.0 / 20000.0) * mix.data_variance() &&
-                          std::fabs(rk100.left_fraction - 0.3) < 4.0 * std::sqrt(0.3 * 0.7 / 20000.0);
+  const bool mixture_ok =
+      std::fabs(rk100.mean - mix.data_mean()) < se &&
+      std::fabs(rk100.variance - mix.data_variance()) < 5.0 * std::sqrt(2.0 / 20000.0) * mix.data_variance() &&
+      std::fabs(rk100.left_fraction - 0.3) < 4.0 * std::sqrt(0.3 * 0.7 / 20000.0);
   if (!mixture_ok) std::printf("  !! rk4 mixture moments are outside the sampling tolerance\n");
   std::printf("  (sampling noise: 4 standard errors of the mean = %.4f)\n", se);
   ok = ok && mixture_ok;

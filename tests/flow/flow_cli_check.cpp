@@ -82,13 +82,16 @@ int main(int argc, char** argv) {
     const std::vector<double> sig = array_of(r.out, "sigmas"), ts = array_of(r.out, "timesteps");
     const wbwam::shifted_schedule s(20, 5.0);
     check(sig.size() == 21 && ts.size() == 20, "schedule: 21 sigmas and 20 timesteps");
-    for (std::size_t k = 0; k < sig.size() && k <= 20; ++k) check(sig[k] == s.sigma(k), "schedule sigma " + std::to_string(k));
-    for (std::size_t k = 0; k < ts.size() && k < 20; ++k) check(ts[k] == s.timestep(k), "schedule timestep " + std::to_string(k));
+    for (std::size_t k = 0; k < sig.size() && k <= 20; ++k)
+      check(sig[k] == s.sigma(k), "schedule sigma " + std::to_string(k));
+    for (std::size_t k = 0; k < ts.size() && k < 20; ++k)
+      check(ts[k] == s.timestep(k), "schedule timestep " + std::to_string(k));
     const run_result lin = run(exe, "schedule --steps 4 --grid linear");
     check(array_of(lin.out, "sigmas") == std::vector<double>{1, 0.75, 0.5, 0.25, 0}, "linear schedule: " + lin.out);
     const run_result ov = run(exe, "schedule --steps 10 --shift 5 --sigma-shift 3");
-    check(number_of(ov.out, "shift") == 3.0 && array_of(ov.out, "sigmas")[5] == wbwam::shifted_schedule(10, 3.0).sigma(5),
-          "sigma-shift override: " + ov.out);
+    check(
+        number_of(ov.out, "shift") == 3.0 && array_of(ov.out, "sigmas")[5] == wbwam::shifted_schedule(10, 3.0).sigma(5),
+        "sigma-shift override: " + ov.out);
   }
   {  // weight
     const run_result r = run(exe, "weight --sigma 0.1,0.5,0.9");
@@ -111,16 +114,20 @@ int main(int argc, char** argv) {
     std::vector<wbwam::sigma_time> ref(200);
     wbwam::shifted_uniform_sampler(5.0).fill(g, std::span<wbwam::sigma_time>(ref));
     check(got.size() == 200, "sample-times: 200 times");
-    for (std::size_t i = 0; i < got.size() && i < 200; ++i) check(got[i] == ref[i].value(), "sample " + std::to_string(i));
+    for (std::size_t i = 0; i < got.size() && i < 200; ++i)
+      check(got[i] == ref[i].value(), "sample " + std::to_string(i));
     const run_result ln = run(exe, "sample-times --sampler logit-normal --m 0.5 --s 2 --n 50 --seed 4");
     wbwam::pcg32 g2(4);
     const wbwam::logit_normal_sampler lns(0.5, 2.0);
     const std::vector<double> lt = array_of(ln.out, "times");
-    check(lt.size() == 50 && lt[49] == [&] {
-      wbwam::sigma_time last;
-      for (int i = 0; i < 50; ++i) last = lns.sample(g2);
-      return last.value();
-    }(), "logit-normal draws: " + ln.out.substr(0, 200));
+    check(
+        lt.size() == 50 && lt[49] ==
+                               [&] {
+                                 wbwam::sigma_time last;
+                                 for (int i = 0; i < 50; ++i) last = lns.sample(g2);
+                                 return last.value();
+                               }(),
+        "logit-normal draws: " + ln.out.substr(0, 200));
     const run_result gr = run(exe, "sample-times --sampler beta-gr00t --n 10 --seed 1");
     check(gr.out.find("\"convention\": \"data_at_one\"") != std::string::npos, "gr00t convention is reported");
     for (const char* ok : {"uniform", "beta-openpi"})
@@ -129,7 +136,8 @@ int main(int argc, char** argv) {
   {  // errors: non-zero exit and a message naming what was expected
     const auto rejects = [&](const std::string& args, const std::string& needle) {
       const run_result r = run(exe, args);
-      check(r.status != 0 && r.out.find(needle) != std::string::npos, "'" + args + "' rejected with '" + needle + "': " + r.out);
+      check(r.status != 0 && r.out.find(needle) != std::string::npos,
+            "'" + args + "' rejected with '" + needle + "': " + r.out);
     };
     rejects("sample-times --sampler gaussian --n 5", "expected one of shifted, uniform");
     rejects("sample-times --sampler uniform --shift 5 --n 5", "unknown option --shift");
@@ -144,7 +152,9 @@ int main(int argc, char** argv) {
     rejects("weight --sigma nan", "expected a finite number");
     rejects("weight", "missing required option --sigma");
   }
-  if (failures) std::cerr << failures << " check(s) failed\n";
-  else std::cout << "flow CLI: all checks passed\n";
+  if (failures)
+    std::cerr << failures << " check(s) failed\n";
+  else
+    std::cout << "flow CLI: all checks passed\n";
   return failures ? 1 : 0;
 }

@@ -1,21 +1,21 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // integrate / integrate_lockstep: transport of a Gaussian mixture, backends and scalars agree,
 // masks, the lock-step schedule pairing and hook, and every rejection.
+#include "wbwam/flow/integrate.hpp"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
 #include <cmath>
 #include <limits>
 #include <string>
+#include <unsupported/Eigen/AutoDiff>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <unsupported/Eigen/AutoDiff>
 
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
 #include "wbwam/flow/analytic_fields.hpp"
-#include "wbwam/flow/integrate.hpp"
 
 namespace {
 
@@ -146,7 +146,7 @@ TEST(integrate, masked_dims_stay_exactly_zero) {
   x_free.data = x.data;
   E::fill(E::view_of(mask), 1.0);
   for (wbwam::index_t r = 0; r < 8; ++r) mask.data(r, 4) = mask.data(r, 5) = 0.0;  // padding dims 4, 5
-  mask.data(3, 1) = 0.0;                                                            // one per-call semantic mask
+  mask.data(3, 1) = 0.0;                                                           // one per-call semantic mask
   wbwam::ode_workspace<E> ws(s);
   for (int solver = 0; solver < 2; ++solver) {
     auto xm = E::make(s);
@@ -267,13 +267,11 @@ TEST(integrate, rejects_bad_input_with_expected_and_got) {
   x.data.setZero();
   E::fill(E::view_of(mask), 1.0);
   mask.data(1, 2) = 0.5;
-  m = error_of([&] {
-    wbwam::integrate(field, sched, wbwam::euler{}, ws, E::view_of(x), E::view_of(std::as_const(mask)));
-  });
+  m = error_of(
+      [&] { wbwam::integrate(field, sched, wbwam::euler{}, ws, E::view_of(x), E::view_of(std::as_const(mask))); });
   EXPECT_NE(m.find("mask: expected only 0 or 1, got 0.5 at [0, 1, 2]"), std::string::npos) << m;
-  m = error_of([&] {
-    wbwam::integrate(field, sched, wbwam::euler{}, ws, E::view_of(x), E::view_of(std::as_const(wrong)));
-  });
+  m = error_of(
+      [&] { wbwam::integrate(field, sched, wbwam::euler{}, ws, E::view_of(x), E::view_of(std::as_const(wrong))); });
   EXPECT_NE(m.find("mask: expected the state's shape [1, 2, 3], got [1, 2, 4]"), std::string::npos) << m;
   const auto nan_field = [](E::const_view, double sigma, E::view v) {
     v.as_matrix().setConstant(sigma < 0.7 ? std::numeric_limits<double>::quiet_NaN() : 0.0);

@@ -9,9 +9,11 @@
 namespace {
 std::atomic<long> eigen_assert_failures{0};
 }  // namespace
+// clang-format off
 #define EIGEN_RUNTIME_NO_MALLOC
 #define eigen_assert(x) ((x) ? (void)0 : (void)eigen_assert_failures.fetch_add(1))
-#include <Eigen/Core>
+#include <Eigen/Core>  // first, so the two macros above apply to every Eigen header
+// clang-format on
 
 #include <gtest/gtest.h>
 
@@ -63,7 +65,8 @@ struct decay_field {
   }
 };
 
-/// Runs `fn` once to warm up, then again with Eigen's malloc guard on; returns the operator-new count of the second run.
+/// Runs `fn` once to warm up, then again with Eigen's malloc guard on; returns the operator-new count of the second
+/// run.
 template <class Fn>
 long allocations_after_warm_up(Fn&& fn) {
   fn();
@@ -81,7 +84,11 @@ TEST(no_alloc, both_counters_are_live) {
   auto* p = new std::vector<double>(10);
   delete p;
   EXPECT_GE(allocations.load() - before, 1);
-  EXPECT_EQ(allocations_after_warm_up([] { Eigen::VectorXd v(100); v.setZero(); }), 1);
+  EXPECT_EQ(allocations_after_warm_up([] {
+              Eigen::VectorXd v(100);
+              v.setZero();
+            }),
+            1);
 }
 
 TEST(no_alloc, euler_20_steps_eigen) {
@@ -127,10 +134,9 @@ TEST(no_alloc, euler_20_steps_plain) {
   auto x = P::make(s);
   wbwam::ode_workspace<P> ws(s);
   const wbwam::shifted_schedule schedule(20);
-  EXPECT_EQ(allocations_after_warm_up([&] {
-              wbwam::integrate(decay_field{}, schedule, wbwam::euler{}, ws, P::view_of(x));
-            }),
-            0);
+  EXPECT_EQ(
+      allocations_after_warm_up([&] { wbwam::integrate(decay_field{}, schedule, wbwam::euler{}, ws, P::view_of(x)); }),
+      0);
 }
 
 }  // namespace

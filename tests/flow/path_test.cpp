@@ -1,24 +1,24 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The linear path y_sigma = (1 - sigma) y0 + sigma eps and its target u = eps - y0 (flow-matching.md b.1).
+#include "wbwam/flow/path.hpp"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
 #include <cmath>
 #include <limits>
 #include <string>
-#include <vector>
-
-#include <Eigen/Core>
 #include <unsupported/Eigen/AutoDiff>
+#include <vector>
 
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
 #include "wbwam/flow/integrate.hpp"
-#include "wbwam/flow/path.hpp"
 
 namespace {
 
-using wbwam::sigma_time;
 using wbwam::shape3;
+using wbwam::sigma_time;
 
 template <class B>
 struct path_fixture {
@@ -79,9 +79,9 @@ TYPED_TEST(linear_path_typed, target_is_the_central_difference_of_the_path) {
   for (wbwam::index_t b = 0; b < 3; ++b)
     for (wbwam::index_t t = 0; t < 4; ++t)
       for (wbwam::index_t d = 0; d < 5; ++d) {
-        const double fd = (B::at(B::view_of(std::as_const(y_plus)), b, t, d) -
-                           B::at(B::view_of(std::as_const(y_minus)), b, t, d)) /
-                          (2 * h);
+        const double fd =
+            (B::at(B::view_of(std::as_const(y_plus)), b, t, d) - B::at(B::view_of(std::as_const(y_minus)), b, t, d)) /
+            (2 * h);
         EXPECT_NEAR(B::at(B::view_of(std::as_const(u)), b, t, d), fd, 1e-9);
       }
 }
@@ -159,7 +159,8 @@ TEST(linear_path, rejects_bad_input_with_expected_and_got) {
   const wbwam::linear_path<B> path;
   const std::vector<sigma_time> sigma(3, sigma_time(0.5));
   auto wrong = B::make({3, 4, 6});
-  std::string m = error_of([&] { path.interpolate(f.cy0(), B::view_of(std::as_const(wrong)), sigma, B::view_of(f.out)); });
+  std::string m =
+      error_of([&] { path.interpolate(f.cy0(), B::view_of(std::as_const(wrong)), sigma, B::view_of(f.out)); });
   EXPECT_NE(m.find("expected the shape of y0 [3, 4, 5], got [3, 4, 6]"), std::string::npos) << m;
   m = error_of([&] { path.target(f.cy0(), f.ceps(), sigma, B::view_of(wrong)); });
   EXPECT_NE(m.find("output: expected shape [3, 4, 5], got [3, 4, 6]"), std::string::npos) << m;

@@ -26,8 +26,8 @@ double riccati_exact(double x1) { return 1.0 / (1.0 / x1 + std::sin(1.0)); }
 
 /// Max |x(0) - exact| over a fixed set of starting points.
 template <class Field, class Schedule, class Solver, class Exact>
-double max_error(const Field& field, const Schedule& schedule, const Solver& solver, const std::vector<double>& x1,
-                 Exact&& exact) {
+double max_error(
+    const Field& field, const Schedule& schedule, const Solver& solver, const std::vector<double>& x1, Exact&& exact) {
   auto x = B::make({1, wbwam::index_t(x1.size()), 1});
   for (std::size_t i = 0; i < x1.size(); ++i) x.data(wbwam::index_t(i), 0) = x1[i];
   wbwam::ode_workspace<B> ws(x.shape);
@@ -39,8 +39,8 @@ double max_error(const Field& field, const Schedule& schedule, const Solver& sol
 
 /// Least-squares slope of log(error) against log(1/N).
 template <class MakeSchedule, class Field, class Solver, class Exact>
-double observed_order(MakeSchedule&& make, const Field& field, const Solver& solver, const std::vector<double>& x1,
-                      Exact&& exact) {
+double observed_order(
+    MakeSchedule&& make, const Field& field, const Solver& solver, const std::vector<double>& x1, Exact&& exact) {
   std::vector<double> lx, ly;
   for (std::size_t n : {32u, 64u, 128u, 256u}) {
     lx.push_back(std::log(1.0 / double(n)));
@@ -91,8 +91,8 @@ TEST(solver_order, rk4_is_fourth_order) { expect_order(wbwam::rk4{}); }
 TEST(solver_order, rk4_is_accurate_on_the_shifted_20_step_grid) {
   const std::vector<double> x1{-1.0, 0.5, 2.0};
   const wbwam::gaussian_mixture_field<B> gauss(wbwam::gaussian_mixture_1d({1.0}, {0.7}, {1.5}));
-  const double e = max_error(gauss, wbwam::shifted_schedule(), wbwam::rk4{}, x1,
-                             [](double z) { return 0.7 + 1.5 * z; });
+  const double e =
+      max_error(gauss, wbwam::shifted_schedule(), wbwam::rk4{}, x1, [](double z) { return 0.7 + 1.5 * z; });
   EXPECT_LT(e, 1e-4);
   EXPECT_GT(e, 0.0);
 }
@@ -105,7 +105,8 @@ TEST(gaussian_mixture_field, single_gaussian_velocity_is_the_derivative_of_its_f
   for (double x1 : {-1.5, 0.2, 2.2})
     for (double sigma : {0.05, 0.3, 0.6, 0.95}) {
       const double h = 1e-6;
-      const double fd = (wbwam::gaussian_flow(x1, sigma + h, mu, s) - wbwam::gaussian_flow(x1, sigma - h, mu, s)) / (2 * h);
+      const double fd =
+          (wbwam::gaussian_flow(x1, sigma + h, mu, s) - wbwam::gaussian_flow(x1, sigma - h, mu, s)) / (2 * h);
       EXPECT_NEAR(f.velocity(wbwam::gaussian_flow(x1, sigma, mu, s), sigma), fd, 1e-8);
     }
 }

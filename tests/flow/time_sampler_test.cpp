@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Time samplers against their analytic CDFs (Kolmogorov–Smirnov), ranges, conventions, pairs.
+#include "wbwam/flow/time_sampler.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,8 +10,6 @@
 #include <numbers>
 #include <string>
 #include <vector>
-
-#include "wbwam/flow/time_sampler.hpp"
 
 namespace {
 
@@ -85,8 +85,7 @@ TEST(time_sampler, cdfs_match_closed_forms) {
   EXPECT_NEAR(shifted.cdf(0.1), 0.022, 5e-4);
   // openpi: tau = 0.001 + 0.999 B, B ~ Beta(1.5, 1) with CDF y^1.5.
   const auto openpi = wbwam::openpi_beta_sampler();
-  for (double x : {0.01, 0.3, 0.5, 0.9})
-    EXPECT_NEAR(openpi.cdf(x), std::pow((x - 0.001) / 0.999, 1.5), 1e-12);
+  for (double x : {0.01, 0.3, 0.5, 0.9}) EXPECT_NEAR(openpi.cdf(x), std::pow((x - 0.001) / 0.999, 1.5), 1e-12);
   EXPECT_EQ(openpi.cdf(0.0005), 0.0);
   // GR00T N1.6: t = 0.999 (1 - B): P(t <= x) = 1 - (1 - x / 0.999)^1.5.
   const auto gr00t = wbwam::gr00t_n16_beta_sampler();

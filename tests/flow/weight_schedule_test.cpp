@@ -31,7 +31,7 @@ TEST(gaussian_bump_weight, grid_constants) {
   const wbwam::gaussian_bump_weight w;
   // The grid contains t = 1000 (k = 0) where g = exp(-2 (1/2)^2) = exp(-1/2), the bump's minimum on [0, 1000].
   EXPECT_NEAR(w.y_min(), std::exp(-0.5), 1e-15);
-  EXPECT_NEAR(w.y_min(), 0.60653, 1e-5);  // printed in b.1
+  EXPECT_NEAR(w.y_min(), 0.60653, 1e-6);      // printed in b.1
   EXPECT_NEAR(w.normalizer(), 0.1895, 5e-5);  // printed in b.1 as Z ~ 0.1895
 }
 

@@ -1,11 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The flow-matching concepts, checked at compile time: every shipped model satisfies its concept,
 // and near misses do not.
+#include <Eigen/Core>
 #include <concepts>
 #include <span>
 #include <type_traits>
-
-#include <Eigen/Core>
 #include <unsupported/Eigen/AutoDiff>
 
 #include "wbwam/backend/eigen.hpp"
@@ -45,12 +44,14 @@ static_assert(TimeSampler<shifted_uniform_sampler> && TimeSampler<uniform_sample
 static_assert(TimeSampler<scaled_beta_sampler<noise_at_one>> && TimeSampler<scaled_beta_sampler<data_at_one>>);
 static_assert(TimeSampler<converted_sampler<noise_at_one, scaled_beta_sampler<data_at_one>>>);
 static_assert(std::same_as<decltype(gr00t_n16_beta_sampler())::convention, data_at_one>);
-static_assert(std::same_as<decltype(with_convention<noise_at_one>(gr00t_n16_beta_sampler()))::convention,
-                           noise_at_one>);
+static_assert(
+    std::same_as<decltype(with_convention<noise_at_one>(gr00t_n16_beta_sampler()))::convention, noise_at_one>);
 struct sampler_returning_double {
   using convention = noise_at_one;
   template <class G>
-  double sample(G&) const { return 0.5; }
+  double sample(G&) const {
+    return 0.5;
+  }
   template <class G>
   void fill(G&, std::span<sigma_time>) const {}
   double cdf(double x) const { return x; }
@@ -59,7 +60,9 @@ static_assert(!TimeSampler<sampler_returning_double>);  // a raw double has no c
 struct sampler_without_cdf {
   using convention = noise_at_one;
   template <class G>
-  sigma_time sample(G&) const { return sigma_time(0.5); }
+  sigma_time sample(G&) const {
+    return sigma_time(0.5);
+  }
   template <class G>
   void fill(G&, std::span<sigma_time>) const {}
 };

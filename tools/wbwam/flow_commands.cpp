@@ -75,8 +75,8 @@ int weight_command(const arguments& args, std::ostream& out) {
   if (kind == "gaussian-bump") {
     const gaussian_bump_weight bump(args.get_double("shift", 5.0));
     for (double s : sigma) w.push_back(bump(sigma_time(s)));
-    out << "{\"weight\": \"gaussian-bump\", \"shift\": " << number(bump.shift()) << ", \"y_min\": "
-        << number(bump.y_min()) << ", \"normalizer\": " << number(bump.normalizer());
+    out << "{\"weight\": \"gaussian-bump\", \"shift\": " << number(bump.shift())
+        << ", \"y_min\": " << number(bump.y_min()) << ", \"normalizer\": " << number(bump.normalizer());
   } else if (kind == "uniform") {
     WBWAM_CHECK(!args.has("shift"), "--weight uniform: expected no --shift (the uniform weight has none)");
     for (double s : sigma) w.push_back(uniform_weight{}(sigma_time(s)));
@@ -93,8 +93,8 @@ int weight_command(const arguments& args, std::ostream& out) {
 }
 
 template <class Sampler>
-void write_times(const Sampler& sampler, const std::string& name, std::size_t n, std::uint64_t seed,
-                 std::ostream& out) {
+void write_times(
+    const Sampler& sampler, const std::string& name, std::size_t n, std::uint64_t seed, std::ostream& out) {
   using time_type = flow_time<typename Sampler::convention>;
   std::vector<time_type> times(n);
   pcg32 g(seed);
@@ -139,8 +139,8 @@ int sample_times_command(const arguments& args, std::ostream& out) {
   return 0;
 }
 
-const register_command schedule_registration{
-    command{"schedule", "schedule [--steps 20] [--shift 5] [--sigma-shift S] [--grid shifted|linear]", schedule_command}};
+const register_command schedule_registration{command{
+    "schedule", "schedule [--steps 20] [--shift 5] [--sigma-shift S] [--grid shifted|linear]", schedule_command}};
 const register_command weight_registration{
     command{"weight", "weight --sigma 0.1,0.5 [--shift 5] [--weight gaussian-bump|uniform]", weight_command}};
 const register_command sample_times_registration{

@@ -26,9 +26,8 @@ concept VelocityField = TensorBackend<B> && std::invocable<F&, typename B::const
 /// A joint video/action field: `f(x_video, sigma_video, x_action, sigma_action, v_video, v_action)`,
 /// one network call producing both velocities (Fast-WAM `infer_joint`).
 template <class F, class B>
-concept JointVelocityField =
-    TensorBackend<B> && std::invocable<F&, typename B::const_view, double, typename B::const_view, double,
-                                       typename B::view, typename B::view>;
+concept JointVelocityField = TensorBackend<B> && std::
+    invocable<F&, typename B::const_view, double, typename B::const_view, double, typename B::view, typename B::view>;
 
 /// Preallocated registers for the solvers: `buffers` tensors of one shape. Allocates only in the
 /// constructor; integrate() never allocates.
@@ -57,17 +56,21 @@ class ode_workspace {
 /// Throws wbwam::error if x's shape differs from the workspace's, the workspace has fewer than
 /// O::buffers registers, the schedule breaks its contract, or x is non-finite on entry or on return.
 template <class Field, Schedule S, OdeSolver O, TensorBackend Backend>
-  requires VelocityField<Field, Backend>
-void integrate(Field&& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace,
-               typename Backend::view x);
+requires VelocityField<Field, Backend>
+void integrate(
+    Field&& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace, typename Backend::view x);
 
 /// The same with a 0/1 mask of x's shape: x ⊙= mask on entry and after every step, so masked
 /// dims (e.g. layout padding 72..95) are exactly zero throughout (b.3 `_zero_inference_action_padding`).
 /// Throws wbwam::error if the mask has another shape or holds a value other than 0 or 1.
 template <class Field, Schedule S, OdeSolver O, TensorBackend Backend>
-  requires VelocityField<Field, Backend>
-void integrate(Field&& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace,
-               typename Backend::view x, typename Backend::const_view mask);
+requires VelocityField<Field, Backend>
+void integrate(Field&& field,
+               const S& schedule,
+               const O& solver,
+               ode_workspace<Backend>& workspace,
+               typename Backend::view x,
+               typename Backend::const_view mask);
 
 /// The default lock-step hook: does nothing.
 struct no_step_hook {
@@ -81,12 +84,18 @@ struct no_step_hook {
 /// applied and then `hook(k, x_video, x_action)` runs, e.g. to re-pin the clean first video frame
 /// (b.1 `infer_joint`). Throws wbwam::error as integrate() does, and if the step counts differ.
 template <class Field, Schedule SV, Schedule SA, OdeSolver O, TensorBackend Backend, class Hook = no_step_hook>
-  requires JointVelocityField<Field, Backend> &&
-           std::invocable<Hook&, std::size_t, typename Backend::view, typename Backend::view>
-void integrate_lockstep(Field&& field, const SV& video_schedule, const SA& action_schedule, const O& solver,
-                        ode_workspace<Backend>& video_workspace, ode_workspace<Backend>& action_workspace,
-                        typename Backend::view x_video, typename Backend::view x_action,
-                        std::optional<typename Backend::const_view> action_mask = std::nullopt, Hook&& hook = {});
+requires JointVelocityField<Field, Backend> &&
+    std::invocable<Hook&, std::size_t, typename Backend::view, typename Backend::view>
+void integrate_lockstep(Field&& field,
+                        const SV& video_schedule,
+                        const SA& action_schedule,
+                        const O& solver,
+                        ode_workspace<Backend>& video_workspace,
+                        ode_workspace<Backend>& action_workspace,
+                        typename Backend::view x_video,
+                        typename Backend::view x_action,
+                        std::optional<typename Backend::const_view> action_mask = std::nullopt,
+                        Hook&& hook = {});
 
 /// Fills x with independent standard normals (wbwam::standard_normal), in [b, t, d] row-major order.
 template <TensorBackend Backend, std::uniform_random_bit_generator G>

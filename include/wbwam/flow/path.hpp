@@ -19,14 +19,18 @@ namespace wbwam {
 /// where y0, eps are `const_view` [B, T, D], `sigma` is a `std::span<const flow_time<convention>>`
 /// of size B (one time per sample), and the outputs are `view`s of the same shape.
 template <class P>
-concept ProbabilityPath =
-    requires { typename P::backend; typename P::convention; } && TensorBackend<typename P::backend> &&
-    TimeConvention<typename P::convention> &&
-    requires(const P& p, typename P::backend::const_view cv, typename P::backend::view v,
-             std::span<const flow_time<typename P::convention>> sigma) {
-      p.interpolate(cv, cv, sigma, v);
-      p.target(cv, cv, sigma, v);
-    };
+concept ProbabilityPath = requires {
+  typename P::backend;
+  typename P::convention;
+}
+&&TensorBackend<typename P::backend>&& TimeConvention<typename P::convention>&& requires(
+    const P& p,
+    typename P::backend::const_view cv,
+    typename P::backend::view v,
+    std::span<const flow_time<typename P::convention>> sigma) {
+  p.interpolate(cv, cv, sigma, v);
+  p.target(cv, cv, sigma, v);
+};
 
 /// The linear (rectified-flow) path of Fast-WAM / WB-WAM (flow-matching.md b.1):
 ///   y_sigma = (1 - sigma) y0 + sigma eps,     u = eps - y0   (independent of sigma),

@@ -48,7 +48,9 @@ class linear_schedule {
   using convention = noise_at_one;
   explicit linear_schedule(std::size_t steps = 10);
   std::size_t steps() const { return steps_; }
-  double sigma(std::size_t k) const { return k >= steps_ ? 0.0 : 1.0 - static_cast<double>(k) / static_cast<double>(steps_); }
+  double sigma(std::size_t k) const {
+    return k >= steps_ ? 0.0 : 1.0 - static_cast<double>(k) / static_cast<double>(steps_);
+  }
   double timestep(std::size_t k) const { return num_train_timesteps * sigma(k); }
 
  private:

@@ -18,14 +18,15 @@ namespace wbwam {
 ///   - `s.fill(g, out)`                  fills a `std::span<flow_time<convention>>` (one draw per entry, in order)
 ///   - `s.cdf(x)`                        -> double, P(time <= x) for x in R (exact, for tests)
 template <class S, class G = pcg32>
-concept TimeSampler =
-    requires { typename S::convention; } && TimeConvention<typename S::convention> &&
-    std::uniform_random_bit_generator<G> &&
-    requires(const S& s, G& g, std::span<flow_time<typename S::convention>> out, double x) {
-      { s.sample(g) } -> std::same_as<flow_time<typename S::convention>>;
-      s.fill(g, out);
-      { s.cdf(x) } -> std::convertible_to<double>;
-    };
+concept TimeSampler = requires {
+  typename S::convention;
+}
+&&TimeConvention<typename S::convention>&& std::uniform_random_bit_generator<G>&& requires(
+    const S& s, G& g, std::span<flow_time<typename S::convention>> out, double x) {
+  { s.sample(g) } -> std::same_as<flow_time<typename S::convention>>;
+  s.fill(g, out);
+  { s.cdf(x) } -> std::convertible_to<double>;
+};
 
 /// Fast-WAM / WB-WAM default (b.1): u ~ U[0, 1), sigma = phi_s(u) = s u / (1 + (s - 1) u), s = 5.
 /// CDF: P(sigma <= x) = phi_s^{-1}(x) = x / (s - (s - 1) x).
@@ -104,7 +105,9 @@ struct converted_sampler {
   using convention = To;
   S inner;
   template <std::uniform_random_bit_generator G>
-  flow_time<To> sample(G& g) const { return convert<To>(inner.sample(g)); }
+  flow_time<To> sample(G& g) const {
+    return convert<To>(inner.sample(g));
+  }
   template <std::uniform_random_bit_generator G>
   void fill(G& g, std::span<flow_time<To>> out) const {
     for (auto& t : out) t = sample(g);
@@ -136,8 +139,8 @@ video_action_sigma sample_video_action(const SV& video, const SA& action, G& g);
 
 /// A batch: video.size() == action.size() == B; entry b is sample b's pair (video draw, then action draw).
 template <TimeSampler SV, TimeSampler SA, std::uniform_random_bit_generator G>
-void fill_video_action(const SV& video_sampler, const SA& action_sampler, G& g, std::span<sigma_time> video,
-                       std::span<sigma_time> action);
+void fill_video_action(
+    const SV& video_sampler, const SA& action_sampler, G& g, std::span<sigma_time> video, std::span<sigma_time> action);
 
 }  // namespace wbwam
 

@@ -10,7 +10,8 @@
 
 namespace wbwam {
 
-inline gaussian_mixture_1d::gaussian_mixture_1d(std::vector<double> weights, std::vector<double> means,
+inline gaussian_mixture_1d::gaussian_mixture_1d(std::vector<double> weights,
+                                                std::vector<double> means,
                                                 std::vector<double> stddevs)
     : weight(std::move(weights)), mean(std::move(means)), stddev(std::move(stddevs)) {
   WBWAM_CHECK(!weight.empty(), "gaussian_mixture_1d: expected at least one component, got none");
@@ -70,7 +71,8 @@ Scalar gaussian_mixture_field<Backend>::velocity(const Scalar& y, double sigma) 
 }
 
 template <TensorBackend Backend>
-void gaussian_mixture_field<Backend>::operator()(typename Backend::const_view x, double sigma,
+void gaussian_mixture_field<Backend>::operator()(typename Backend::const_view x,
+                                                 double sigma,
                                                  typename Backend::view v) const {
   const shape3 s = Backend::shape(x);
   for (index_t b = 0; b < s.batch; ++b)

@@ -14,8 +14,8 @@ namespace wbwam {
 
 template <TensorBackend Backend>
 ode_workspace<Backend>::ode_workspace(shape3 shape, std::size_t buffers) : shape_(shape) {
-  WBWAM_CHECK(shape.batch > 0 && shape.horizon > 0 && shape.dim > 0,
-              "ode_workspace: expected a non-empty shape, got ", shape);
+  WBWAM_CHECK(shape.batch > 0 && shape.horizon > 0 && shape.dim > 0, "ode_workspace: expected a non-empty shape, got ",
+              shape);
   WBWAM_CHECK(buffers > 0, "ode_workspace: expected at least 1 buffer, got 0");
   tensors_.reserve(buffers);
   views_.reserve(buffers);
@@ -57,9 +57,7 @@ struct single_stepper {
     field(typename Backend::const_view(r[src]), stage_sigma(sigma0, sigma1, c), r[dst]);
   }
   void set(int dst, int src, double a, int k) { step_set<Backend>(r, dst, src, a * (sigma1 - sigma0), k); }
-  void add(int dst, double a, int k) {
-    Backend::axpy(r[dst], typename Backend::scalar(a * (sigma1 - sigma0)), r[k]);
-  }
+  void add(int dst, double a, int k) { Backend::axpy(r[dst], typename Backend::scalar(a * (sigma1 - sigma0)), r[k]); }
   void copy(int dst, int src) { Backend::copy(r[dst], r[src]); }
 };
 
@@ -87,7 +85,9 @@ struct lockstep_stepper {
 };
 
 template <TensorBackend Backend, OdeSolver O>
-void check_state(const char* what, const char* name, const ode_workspace<Backend>& workspace,
+void check_state(const char* what,
+                 const char* name,
+                 const ode_workspace<Backend>& workspace,
                  typename Backend::const_view x) {
   WBWAM_CHECK(Backend::shape(x) == workspace.shape(), what, ": ", name, ": expected the workspace shape ",
               workspace.shape(), ", got ", Backend::shape(x));
@@ -105,8 +105,7 @@ void check_mask(const char* what, typename Backend::const_view x, typename Backe
     for (index_t t = 0; t < s.horizon; ++t)
       for (index_t d = 0; d < s.dim; ++d) {
         const auto m = value_of(Backend::at(mask, b, t, d));
-        WBWAM_CHECK(m == 0 || m == 1, what, ": mask: expected only 0 or 1, got ", m, " at [", b, ", ", t, ", ", d,
-                    "]");
+        WBWAM_CHECK(m == 0 || m == 1, what, ": mask: expected only 0 or 1, got ", m, " at [", b, ", ", t, ", ", d, "]");
       }
 }
 
@@ -117,8 +116,12 @@ void check_result(const char* what, const char* name, typename Backend::const_vi
 }
 
 template <class Field, Schedule S, OdeSolver O, TensorBackend Backend>
-void integrate_impl(Field& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace,
-                    typename Backend::view x, const typename Backend::const_view* mask) {
+void integrate_impl(Field& field,
+                    const S& schedule,
+                    const O& solver,
+                    ode_workspace<Backend>& workspace,
+                    typename Backend::view x,
+                    const typename Backend::const_view* mask) {
   constexpr const char* what = "integrate";
   check_schedule(schedule, what);
   check_state<Backend, O>(what, "state x", workspace, x);
@@ -140,26 +143,36 @@ void integrate_impl(Field& field, const S& schedule, const O& solver, ode_worksp
 }  // namespace detail
 
 template <class Field, Schedule S, OdeSolver O, TensorBackend Backend>
-  requires VelocityField<Field, Backend>
-void integrate(Field&& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace,
-               typename Backend::view x) {
+requires VelocityField<Field, Backend>
+void integrate(
+    Field&& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace, typename Backend::view x) {
   detail::integrate_impl(field, schedule, solver, workspace, x, nullptr);
 }
 
 template <class Field, Schedule S, OdeSolver O, TensorBackend Backend>
-  requires VelocityField<Field, Backend>
-void integrate(Field&& field, const S& schedule, const O& solver, ode_workspace<Backend>& workspace,
-               typename Backend::view x, typename Backend::const_view mask) {
+requires VelocityField<Field, Backend>
+void integrate(Field&& field,
+               const S& schedule,
+               const O& solver,
+               ode_workspace<Backend>& workspace,
+               typename Backend::view x,
+               typename Backend::const_view mask) {
   detail::integrate_impl(field, schedule, solver, workspace, x, &mask);
 }
 
 template <class Field, Schedule SV, Schedule SA, OdeSolver O, TensorBackend Backend, class Hook>
-  requires JointVelocityField<Field, Backend> &&
-           std::invocable<Hook&, std::size_t, typename Backend::view, typename Backend::view>
-void integrate_lockstep(Field&& field, const SV& video_schedule, const SA& action_schedule, const O& solver,
-                        ode_workspace<Backend>& video_workspace, ode_workspace<Backend>& action_workspace,
-                        typename Backend::view x_video, typename Backend::view x_action,
-                        std::optional<typename Backend::const_view> action_mask, Hook&& hook) {
+requires JointVelocityField<Field, Backend> &&
+    std::invocable<Hook&, std::size_t, typename Backend::view, typename Backend::view>
+void integrate_lockstep(Field&& field,
+                        const SV& video_schedule,
+                        const SA& action_schedule,
+                        const O& solver,
+                        ode_workspace<Backend>& video_workspace,
+                        ode_workspace<Backend>& action_workspace,
+                        typename Backend::view x_video,
+                        typename Backend::view x_action,
+                        std::optional<typename Backend::const_view> action_mask,
+                        Hook&& hook) {
   constexpr const char* what = "integrate_lockstep";
   detail::check_schedule(video_schedule, "integrate_lockstep (video schedule)");
   detail::check_schedule(action_schedule, "integrate_lockstep (action schedule)");

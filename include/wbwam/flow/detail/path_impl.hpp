@@ -9,8 +9,12 @@ namespace wbwam {
 namespace detail {
 
 template <TensorBackend Backend>
-void check_path_inputs(const char* what, typename Backend::const_view a, const char* a_name,
-                       typename Backend::const_view b, const char* b_name, std::size_t sigmas,
+void check_path_inputs(const char* what,
+                       typename Backend::const_view a,
+                       const char* a_name,
+                       typename Backend::const_view b,
+                       const char* b_name,
+                       std::size_t sigmas,
                        typename Backend::const_view out) {
   const shape3 s = Backend::shape(a);
   WBWAM_CHECK(Backend::shape(b) == s, what, ": ", b_name, ": expected the shape of ", a_name, " ", s, ", got ",
@@ -25,7 +29,9 @@ void check_path_inputs(const char* what, typename Backend::const_view a, const c
 }  // namespace detail
 
 template <TensorBackend Backend>
-void linear_path<Backend>::interpolate(const_view y0, const_view eps, std::span<const sigma_time> sigma,
+void linear_path<Backend>::interpolate(const_view y0,
+                                       const_view eps,
+                                       std::span<const sigma_time> sigma,
                                        view y_out) const {
   detail::check_path_inputs<Backend>("linear_path::interpolate", y0, "y0", eps, "eps", sigma.size(), y_out);
   for (index_t b = 0; b < Backend::shape(y0).batch; ++b) {
@@ -36,14 +42,15 @@ void linear_path<Backend>::interpolate(const_view y0, const_view eps, std::span<
 }
 
 template <TensorBackend Backend>
-void linear_path<Backend>::target(const_view y0, const_view eps, std::span<const sigma_time> sigma,
-                                  view u_out) const {
+void linear_path<Backend>::target(const_view y0, const_view eps, std::span<const sigma_time> sigma, view u_out) const {
   detail::check_path_inputs<Backend>("linear_path::target", y0, "y0", eps, "eps", sigma.size(), u_out);
   Backend::axpby(u_out, scalar(1), eps, scalar(-1), y0);
 }
 
 template <TensorBackend Backend>
-void linear_path<Backend>::recover_data(const_view y_sigma, const_view v_hat, std::span<const sigma_time> sigma,
+void linear_path<Backend>::recover_data(const_view y_sigma,
+                                        const_view v_hat,
+                                        std::span<const sigma_time> sigma,
                                         view x0_hat) const {
   detail::check_path_inputs<Backend>("linear_path::recover_data", y_sigma, "y_sigma", v_hat, "v_hat", sigma.size(),
                                      x0_hat);

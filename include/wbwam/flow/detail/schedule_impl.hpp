@@ -32,14 +32,14 @@ template <Schedule S>
 void check_schedule(const S& schedule, const char* what) {
   const std::size_t n = schedule.steps();
   WBWAM_CHECK(n > 0, what, ": expected a schedule with at least 1 step, got 0");
-  WBWAM_CHECK(static_cast<double>(schedule.sigma(0)) == 1.0, what, ": expected the schedule to start at sigma = 1, got ",
-              static_cast<double>(schedule.sigma(0)));
+  WBWAM_CHECK(static_cast<double>(schedule.sigma(0)) == 1.0, what,
+              ": expected the schedule to start at sigma = 1, got ", static_cast<double>(schedule.sigma(0)));
   WBWAM_CHECK(static_cast<double>(schedule.sigma(n)) == 0.0, what, ": expected the schedule to end at sigma = 0, got ",
               static_cast<double>(schedule.sigma(n)));
   for (std::size_t k = 0; k < n; ++k) {
     const double a = schedule.sigma(k), b = schedule.sigma(k + 1);
-    WBWAM_CHECK(b < a, what, ": expected strictly decreasing sigmas, got sigma_", k, " = ", a, ", sigma_", k + 1,
-                " = ", b);
+    WBWAM_CHECK(b < a, what, ": expected strictly decreasing sigmas, got sigma_", k, " = ", a, ", sigma_", k + 1, " = ",
+                b);
   }
 }
 

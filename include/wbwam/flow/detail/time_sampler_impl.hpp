@@ -12,8 +12,7 @@ namespace wbwam {
 
 // --- shifted uniform ---------------------------------------------------------------------------
 inline shifted_uniform_sampler::shifted_uniform_sampler(double shift) : shift_(shift) {
-  WBWAM_CHECK(std::isfinite(shift) && shift > 0.0, "shifted_uniform_sampler: expected a finite shift > 0, got ",
-              shift);
+  WBWAM_CHECK(std::isfinite(shift) && shift > 0.0, "shifted_uniform_sampler: expected a finite shift > 0, got ", shift);
 }
 template <std::uniform_random_bit_generator G>
 sigma_time shifted_uniform_sampler::sample(G& g) const {
@@ -114,7 +113,10 @@ video_action_sigma sample_video_action(const SV& video, const SA& action, G& g) 
 }
 
 template <TimeSampler SV, TimeSampler SA, std::uniform_random_bit_generator G>
-void fill_video_action(const SV& video_sampler, const SA& action_sampler, G& g, std::span<sigma_time> video,
+void fill_video_action(const SV& video_sampler,
+                       const SA& action_sampler,
+                       G& g,
+                       std::span<sigma_time> video,
                        std::span<sigma_time> action) {
   detail::require_sigma_samplers<SV, SA>();
   WBWAM_CHECK_SIZE(action.size(), video.size(), "fill_video_action: action times (one per video time)");
