@@ -13,6 +13,7 @@
 #include "wbwam/core/random.hpp"
 #include "wbwam/io/urdf.hpp"
 #include "wbwam/kinematics/fk_loss.hpp"
+#include "wbwam/robots/g1_29dof_rev_1_0.hpp"
 
 namespace {
 
@@ -318,6 +319,35 @@ TEST(FkLoss, ValueMatchesAnIndependentComputation) {
   EXPECT_NEAR(r.metrics.loss_fk_orientation, ori, 1e-12 * ori);
   EXPECT_NEAR(r.metrics.loss_fk_weighted, r.loss, 1e-15);
   EXPECT_DOUBLE_EQ(r.metrics.valid_ratio[std::size_t(wbwam::fk_group::torso)], 5.0 / 6.0);
+}
+
+// The compiled-in G1 runs the simd<4> lane path (4 steps per FK); it must agree with the scalar
+// path on the URDF-built model, also for a horizon that is not a multiple of 4, with masks.
+TEST(FkLoss, LanePathOnTheCompiledG1MatchesTheScalarPath) {
+  fixture f;
+  using Static = wbwam::robots::g1_29dof_rev_1_0<double>;
+  static_assert(wbwam::detail::fk_loss_use_lanes<Static>);
+  static_assert(!wbwam::detail::fk_loss_use_lanes<Model>);
+  const wbwam::fk_loss_model<Static> loss(Static{}, f.norm);
+  wbwam::fk_loss_data<Static> data(loss, 3, 7);
+  for (int T : {1, 4, 5, 7}) {
+    batch_storage s = random_batch(f.g, 3, T);
+    s.dim_pad[std::size_t(isaaclab_index("right_elbow_joint"))] = 1;
+    s.step_pad[std::size_t(2 * T - 1)] = 1;
+    s.target[std::size_t(((2 * T) + T / 2) * J + isaaclab_index("left_hip_roll_joint"))] = 5.0;  // clipped
+    std::vector<double> g_lane(s.v_hat.size()), g_scalar(s.v_hat.size());
+    const auto a = wbwam::fk_loss_value_and_gradient(loss, data, s.view(), g_lane.data());
+    const auto b = wbwam::fk_loss_value_and_gradient(f.loss, f.data, s.view(), g_scalar.data());
+    EXPECT_NEAR(a.loss, b.loss, 1e-13 * b.loss) << "T = " << T;
+    EXPECT_GT(b.loss, 0.0);
+    for (std::size_t k = 0; k < g_lane.size(); ++k) ASSERT_NEAR(g_lane[k], g_scalar[k], 1e-12) << "T = " << T << ", entry " << k;
+    for (std::size_t g = 0; g < 3; ++g) {
+      EXPECT_NEAR(a.metrics.rmse_m[g], b.metrics.rmse_m[g], 1e-13);
+      EXPECT_NEAR(a.metrics.orientation_rmse_deg[g], b.metrics.orientation_rmse_deg[g], 1e-10);
+      EXPECT_EQ(a.metrics.valid_ratio[g], b.metrics.valid_ratio[g]);
+    }
+    EXPECT_EQ(a.metrics.clipped_joint_ratio, b.metrics.clipped_joint_ratio);
+  }
 }
 
 TEST(FkLoss, RejectsBadInput) {

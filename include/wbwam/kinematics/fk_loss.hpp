@@ -17,6 +17,7 @@
 #include "wbwam/kinematics/forward_kinematics.hpp"
 #include "wbwam/kinematics/model.hpp"
 #include "wbwam/kinematics/detail/fk_loss_geodesic.hpp"
+#include "wbwam/kinematics/detail/fk_loss_lanes.hpp"
 #include "wbwam/layout/g1_wuji.hpp"
 #include "wbwam/layout/joint_order.hpp"
 #include "wbwam/normalize/normalizer.hpp"
@@ -144,6 +145,7 @@ struct fk_loss_data {
   std::vector<vector3<Scalar>> force, moment;         ///< per body: subtree sums (reverse pass)
   std::vector<std::uint8_t> valid_joint;              ///< [T, 29] for the current sample
   std::vector<std::uint8_t> valid_link;               ///< [T, 13]
+  detail::fk_loss_lanes<Model> lanes;                 ///< simd<4> workspace (generated double models)
 };
 
 /// Loss and gradient (reference `G1LinkPositionLoss.forward` with orientation):

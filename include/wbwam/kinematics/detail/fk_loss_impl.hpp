@@ -9,6 +9,7 @@
 // over the bodies, so the whole gradient costs O(nq) per configuration instead of 13 Jacobians.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -29,6 +30,141 @@ inline void fk_loss_forward(const fk_loss_model<Model>& loss, Data& data, const 
     forward_kinematics(loss.model(), data, q, links{});
   } else {
     forward_kinematics(loss.model(), data, q, loss.frames());
+  }
+}
+
+
+/// Largest accepted un-normalized joint angle (the simd sin/cos is accurate to a few ulp up to here).
+inline constexpr double fk_loss_max_angle = 1e5;
+
+/// Pass 2 of one sample on simd lanes: steps t0..t0+3 share one evaluation.
+template <KinematicModel Model>
+void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& data, const fk_loss_batch<double>& batch,
+                         index_t b, double sigma, const double* zero, const std::array<double, fk_group_count>& c_pos,
+                         const std::array<double, fk_group_count>& c_ori, std::array<double, fk_group_count>& S_pos,
+                         std::array<double, fk_group_count>& S_ori, double* grad_v_hat) {
+  constexpr std::size_t W = fk_loss_lane_width;
+  using lane = simd<W>;
+  using links = frame_set<typename Model::spec, "left_shoulder_roll_link", "left_elbow_link", "left_wrist_yaw_link",
+                          "right_shoulder_roll_link", "right_elbow_link", "right_wrist_yaw_link", "left_hip_roll_link",
+                          "left_knee_link", "left_ankle_roll_link", "right_hip_roll_link", "right_knee_link",
+                          "right_ankle_roll_link", "torso_link">;
+  auto& ln = data.lanes;
+  const normalizer& norm = loss.action_normalizer();
+  const fk_loss_parameters& p = loss.parameters();
+  const auto& scale = norm.scale();
+  const auto& offset = norm.offset();
+  const index_t T = batch.horizon, D = batch.dim, off = loss.body_offset();
+  constexpr index_t J = index_t(g1::body_dof);
+  constexpr index_t L = index_t(fk_link_count);
+  const bool orient = p.orientation_weight > 0;
+  const std::span<const int> order = ln.model.eval_order();
+
+  for (index_t t0 = 0; t0 < T; t0 += index_t(W)) {
+    const index_t n = std::min<index_t>(index_t(W), T - t0);
+    bool any_link = false;
+    for (index_t i = 0; i < n; ++i)
+      for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t((t0 + i) * L + l)];
+    if (!any_link) continue;
+    for (index_t k = 0; k < J; ++k) {
+      const int j = loss.model_joint(std::size_t(k));
+      const index_t d = off + k;
+      for (std::size_t i = 0; i < W; ++i) {
+        const index_t t = t0 + std::min<index_t>(index_t(i), n - 1), bt = b * T + t, r = norm.stats_row(t);
+        double qh = 0, qt = 0;
+        if (index_t(i) < n && data.valid_joint[std::size_t(t * J + k)]) {
+          const double y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
+          WBWAM_CHECK(std::isfinite(y) && std::isfinite(v), "fk_loss y_sigma/v_hat[", b, ", ", t, ", ", d,
+                      "]: expected finite, got ", y, " / ", v);
+          const double q_zero = zero ? zero[k] : p.joint_zero[std::size_t(k)];
+          qh = (y - sigma * v - offset(r, d)) / scale(r, d) + q_zero;
+          qt = batch.target[bt * J + k] + q_zero;
+          WBWAM_CHECK(std::abs(qh) <= fk_loss_max_angle, "fk_loss: expected |q_hat| <= 1e5 rad, got ", qh, " at [", b,
+                      ", ", t, "] joint '", g1::isaaclab_joint_names[std::size_t(k)], "'");
+        }
+        ln.q_hat(j).set(i, qh);
+        ln.q(j).set(i, qt);
+      }
+    }
+    forward_kinematics_frames(ln.model, ln.predicted, ln.q_hat, links{});
+    forward_kinematics_frames(ln.model, ln.target, ln.q, links{});
+    if (grad_v_hat != nullptr)
+      for (std::size_t j = 0; j < ln.force.size(); ++j) {
+        ln.force[j].setConstant(lane(0.0));
+        ln.moment[j].setConstant(lane(0.0));
+      }
+    for (index_t l = 0; l < L; ++l) {
+      std::array<double, W> on{};
+      bool any = false;
+      for (std::size_t i = 0; i < W; ++i) {
+        on[i] = index_t(i) < n && data.valid_link[std::size_t((t0 + index_t(i)) * L + l)] ? 1.0 : 0.0;
+        any = any || on[i] != 0;
+      }
+      if (!any) continue;
+      const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
+      const int f = loss.link_frame(std::size_t(l));
+      const transform<lane>& X_hat = ln.predicted.X_root_frame[std::size_t(f)];
+      const transform<lane>& X = ln.target.X_root_frame[std::size_t(f)];
+      const vector3<lane> e = X_hat.p - X.p;
+      const lane err = lane_dot(e, e);
+      lane mask, tau_factor(0.0);
+      for (std::size_t i = 0; i < W; ++i) {
+        mask.set(i, on[i]);
+        S_pos[g] += on[i] * err[i];
+      }
+      vector3<lane> k;
+      if (orient) {
+        const matrix3<lane> M = lane_transpose_mul(X_hat.R, X.R);
+        k(0) = M(2, 1) - M(1, 2);
+        k(1) = M(0, 2) - M(2, 0);
+        k(2) = M(1, 0) - M(0, 1);
+        for (std::size_t i = 0; i < W; ++i) {
+          if (on[i] == 0) continue;
+          const double kn = std::sqrt(k(0)[i] * k(0)[i] + k(1)[i] * k(1)[i] + k(2)[i] * k(2)[i]);
+          const double theta = std::atan2(0.5 * kn, 0.5 * (M(0, 0)[i] + M(1, 1)[i] + M(2, 2)[i] - 1.0));
+          S_ori[g] += theta * theta;
+          if (kn > 0) tau_factor.set(i, -2.0 * c_ori[g] * theta / kn);
+        }
+      }
+      const int body = Model::frame_body(f);
+      if (grad_v_hat != nullptr && body >= 0) {
+        const lane scale_f = lane(2.0 * c_pos[g]) * mask;
+        vector3<lane> force;
+        for (int r = 0; r < 3; ++r) force(r) = scale_f * e(r);
+        ln.force[std::size_t(body)] += force;
+        ln.moment[std::size_t(body)] += lane_cross(X_hat.p, force);
+        if (orient) {
+          vector3<lane> scaled;
+          for (int r = 0; r < 3; ++r) scaled(r) = tau_factor * k(r);
+          ln.moment[std::size_t(body)] += lane_mat_vec(X_hat.R, scaled);
+        }
+      }
+    }
+    if (grad_v_hat == nullptr) continue;
+    for (std::size_t kk = order.size(); kk-- > 0;) {
+      const int j = order[kk];
+      if (!links::bodies[std::size_t(j)]) {
+        ln.dq[std::size_t(j)] = lane(0.0);
+        continue;
+      }
+      const transform<lane>& X_j = ln.predicted.X_root_body[std::size_t(j)];
+      const vector3<lane> omega = lane_mat_vec(X_j.R, ln.model.joint_axis(j));
+      ln.dq[std::size_t(j)] = lane_dot(omega, vector3<lane>(ln.moment[std::size_t(j)] -
+                                                            lane_cross(X_j.p, ln.force[std::size_t(j)])));
+      const int parent = Model::parent(j);
+      if (parent >= 0) {
+        ln.force[std::size_t(parent)] += ln.force[std::size_t(j)];
+        ln.moment[std::size_t(parent)] += ln.moment[std::size_t(j)];
+      }
+    }
+    for (index_t i = 0; i < n; ++i) {
+      const index_t t = t0 + i, bt = b * T + t, r = norm.stats_row(t);
+      for (index_t k = 0; k < J; ++k) {
+        if (!data.valid_joint[std::size_t(t * J + k)]) continue;
+        const index_t d = off + k;
+        grad_v_hat[bt * D + d] = -sigma / scale(r, d) * ln.dq[std::size_t(loss.model_joint(std::size_t(k)))][std::size_t(i)];
+      }
+    }
   }
 }
 
@@ -93,7 +229,8 @@ fk_loss_data<Model>::fk_loss_data(const fk_loss_model<Model>& loss, index_t max_
       force(std::size_t(loss.model().nq())),
       moment(std::size_t(loss.model().nq())),
       valid_joint(std::size_t(max_horizon_) * g1::body_dof),
-      valid_link(std::size_t(max_horizon_) * fk_link_count) {
+      valid_link(std::size_t(max_horizon_) * fk_link_count),
+      lanes(loss.model()) {
   WBWAM_CHECK(max_batch_ > 0 && max_horizon_ > 0, "fk_loss_data: expected a positive batch and horizon, got ",
               max_batch_, " x ", max_horizon_);
 }
@@ -190,77 +327,84 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
     }
 
     // Pass 2: FK of q̂ and q at every step, errors, and the reverse pass for the gradient.
-    for (index_t t = 0; t < T; ++t) {
-      const index_t bt = b * T + t, r = norm.stats_row(t);
-      bool any_link = false;
-      for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t(t * L + l)];
-      if (!any_link) continue;  // nothing to compare at this step; gradient stays 0
-      for (index_t i = 0; i < J; ++i) {
-        const int j = loss.model_joint(std::size_t(i));
-        if (!data.valid_joint[std::size_t(t * J + i)]) {
-          data.q_hat(j) = Scalar(0);
-          data.q(j) = Scalar(0);
-          continue;
+    if constexpr (detail::fk_loss_use_lanes<Model>) {
+      detail::fk_loss_pass2_lanes(loss, data, batch, b, sigma, zero, c_pos, c_ori, S_pos, S_ori, grad_v_hat);
+    } else {
+      for (index_t t = 0; t < T; ++t) {
+        const index_t bt = b * T + t, r = norm.stats_row(t);
+        bool any_link = false;
+        for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t(t * L + l)];
+        if (!any_link) continue;  // nothing to compare at this step; gradient stays 0
+        for (index_t i = 0; i < J; ++i) {
+          const int j = loss.model_joint(std::size_t(i));
+          if (!data.valid_joint[std::size_t(t * J + i)]) {
+            data.q_hat(j) = Scalar(0);
+            data.q(j) = Scalar(0);
+            continue;
+          }
+          const index_t d = off + i;
+          const Scalar y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
+          WBWAM_CHECK(is_finite(y) && is_finite(v), "fk_loss y_sigma/v_hat[", b, ", ", t, ", ", d,
+                      "]: expected finite, got ", value_of(y), " / ", value_of(v));
+          const Scalar q_zero = zero ? zero[i] : Scalar(p.joint_zero[std::size_t(i)]);
+          const Scalar x0_hat = y - sigma * v;
+          data.q_hat(j) = (x0_hat - Scalar(offset(r, d))) / Scalar(scale(r, d)) + q_zero;
+          WBWAM_CHECK(abs(value_of(data.q_hat(j))) <= detail::fk_loss_max_angle, "fk_loss: expected |q_hat| <= 1e5 rad, got ",
+                      value_of(data.q_hat(j)), " at [", b, ", ", t, "] joint '", g1::isaaclab_joint_names[std::size_t(i)], "'");
+          data.q(j) = batch.target[bt * J + i] + q_zero;
         }
-        const index_t d = off + i;
-        const Scalar y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
-        WBWAM_CHECK(is_finite(y) && is_finite(v), "fk_loss y_sigma/v_hat[", b, ", ", t, ", ", d,
-                    "]: expected finite, got ", value_of(y), " / ", value_of(v));
-        const Scalar q_zero = zero ? zero[i] : Scalar(p.joint_zero[std::size_t(i)]);
-        const Scalar x0_hat = y - sigma * v;
-        data.q_hat(j) = (x0_hat - Scalar(offset(r, d))) / Scalar(scale(r, d)) + q_zero;
-        data.q(j) = batch.target[bt * J + i] + q_zero;
-      }
-      detail::fk_loss_forward(loss, data.predicted, data.q_hat);
-      detail::fk_loss_forward(loss, data.target, data.q);
-      if (grad_v_hat != nullptr)
-        for (std::size_t j = 0; j < data.force.size(); ++j) {
-          data.force[j].setZero();
-          data.moment[j].setZero();
-        }
-      for (index_t l = 0; l < L; ++l) {
-        if (!data.valid_link[std::size_t(t * L + l)]) continue;
-        const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
-        const int f = loss.link_frame(std::size_t(l));
-        const transform<Scalar>& X_hat = data.predicted.X_root_frame[std::size_t(f)];
-        const transform<Scalar>& X = data.target.X_root_frame[std::size_t(f)];
-        const vector3<Scalar> e = X_hat.p - X.p;
-        S_pos[g] += e.squaredNorm();
-        vector3<Scalar> tau = vector3<Scalar>::Zero();
-        if (orient) {
-          vector3<Scalar> dtheta2;
-          S_ori[g] += detail::geodesic_squared_and_gradient(X_hat.R, X.R, dtheta2);
-          tau = c_ori[g] * dtheta2;
-        }
-        const int body = model.frame_body(f);
-        if (grad_v_hat != nullptr && body >= 0) {
-          const vector3<Scalar> force = (Scalar(2) * c_pos[g]) * e;
-          data.force[std::size_t(body)] += force;
-          data.moment[std::size_t(body)] += X_hat.p.cross(force) + tau;
-        }
-      }
-      if (grad_v_hat == nullptr) continue;
-      for (std::size_t k = order.size(); k-- > 0;) {
-        const int j = order[k];
-        Scalar dq(0);
-        if (evaluated[std::size_t(j)]) {
-          const transform<Scalar>& X_j = data.predicted.X_root_body[std::size_t(j)];
-          const vector3<Scalar> omega = X_j.R * model.joint_axis(j);
-          dq = omega.dot(data.moment[std::size_t(j)] - X_j.p.cross(data.force[std::size_t(j)]));
-          const int parent = model.parent(j);
-          if (parent >= 0) {
-            data.force[std::size_t(parent)] += data.force[std::size_t(j)];
-            data.moment[std::size_t(parent)] += data.moment[std::size_t(j)];
+        detail::fk_loss_forward(loss, data.predicted, data.q_hat);
+        detail::fk_loss_forward(loss, data.target, data.q);
+        if (grad_v_hat != nullptr)
+          for (std::size_t j = 0; j < data.force.size(); ++j) {
+            data.force[j].setZero();
+            data.moment[j].setZero();
+          }
+        for (index_t l = 0; l < L; ++l) {
+          if (!data.valid_link[std::size_t(t * L + l)]) continue;
+          const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
+          const int f = loss.link_frame(std::size_t(l));
+          const transform<Scalar>& X_hat = data.predicted.X_root_frame[std::size_t(f)];
+          const transform<Scalar>& X = data.target.X_root_frame[std::size_t(f)];
+          const vector3<Scalar> e = X_hat.p - X.p;
+          S_pos[g] += e.squaredNorm();
+          vector3<Scalar> tau = vector3<Scalar>::Zero();
+          if (orient) {
+            vector3<Scalar> dtheta2;
+            S_ori[g] += detail::geodesic_squared_and_gradient(X_hat.R, X.R, dtheta2);
+            tau = c_ori[g] * dtheta2;
+          }
+          const int body = model.frame_body(f);
+          if (grad_v_hat != nullptr && body >= 0) {
+            const vector3<Scalar> force = (Scalar(2) * c_pos[g]) * e;
+            data.force[std::size_t(body)] += force;
+            data.moment[std::size_t(body)] += X_hat.p.cross(force) + tau;
           }
         }
-        data.q_hat(j) = dq;  // q̂ is no longer needed: reuse it for ∂L/∂q̂ (model order)
+        if (grad_v_hat == nullptr) continue;
+        for (std::size_t k = order.size(); k-- > 0;) {
+          const int j = order[k];
+          Scalar dq(0);
+          if (evaluated[std::size_t(j)]) {
+            const transform<Scalar>& X_j = data.predicted.X_root_body[std::size_t(j)];
+            const vector3<Scalar> omega = X_j.R * model.joint_axis(j);
+            dq = omega.dot(data.moment[std::size_t(j)] - X_j.p.cross(data.force[std::size_t(j)]));
+            const int parent = model.parent(j);
+            if (parent >= 0) {
+              data.force[std::size_t(parent)] += data.force[std::size_t(j)];
+              data.moment[std::size_t(parent)] += data.moment[std::size_t(j)];
+            }
+          }
+          data.q_hat(j) = dq;  // q̂ is no longer needed: reuse it for ∂L/∂q̂ (model order)
+        }
+        for (index_t i = 0; i < J; ++i) {
+          if (!data.valid_joint[std::size_t(t * J + i)]) continue;
+          const index_t d = off + i;
+          // x̂0 = y − σ v̂,  q̂ = (x̂0 − offset)/scale + zero  ⇒  ∂q̂/∂v̂ = −σ/scale.
+          grad_v_hat[bt * D + d] = -sigma / Scalar(scale(r, d)) * data.q_hat(loss.model_joint(std::size_t(i)));
+        }
       }
-      for (index_t i = 0; i < J; ++i) {
-        if (!data.valid_joint[std::size_t(t * J + i)]) continue;
-        const index_t d = off + i;
-        // x̂0 = y − σ v̂,  q̂ = (x̂0 − offset)/scale + zero  ⇒  ∂q̂/∂v̂ = −σ/scale.
-        grad_v_hat[bt * D + d] = -sigma / Scalar(scale(r, d)) * data.q_hat(loss.model_joint(std::size_t(i)));
-      }
+
     }
 
     // Per-sample terms and metrics (reference: count.clamp_min(1), RMSE averaged over samples).
