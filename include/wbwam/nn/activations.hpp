@@ -41,45 +41,84 @@ Scalar silu_grad(Scalar x) {
   return s * (Scalar(1) + x * (Scalar(1) - s));
 }
 
-namespace detail {
-template <class Scalar, Scalar (*F)(Scalar), Scalar (*DF)(Scalar)>
-class activation {
+/// GELU(tanh) as a Module over rows of width `dim` (vectorised: Eigen's packet tanh).
+template <class Scalar>
+class gelu {
  public:
   using scalar = Scalar;
   struct workspace {
-    matrix<Scalar> x;
+    matrix<Scalar> x, t;  // input and tanh(c(x + kx³)) of the last forward
   };
-  activation() = default;
-  explicit activation(index_t dim) : dim_(dim) {}
+  gelu() = default;
+  explicit gelu(index_t dim) : dim_(dim) {}
   index_t input_dim() const { return dim_; }
   index_t output_dim() const { return dim_; }
 
   void apply(cref<Scalar> x, mref<Scalar> y) const {
-    check_cols(x, dim_, "activation input");
-    check_shape(y, x.rows(), dim_, "activation output");
-    y = x.unaryExpr([](Scalar v) { return F(v); });
+    detail::check_cols(x, dim_, "gelu input");
+    detail::check_shape(y, x.rows(), dim_, "gelu output");
+    y.array() = Scalar(0.5) * x.array() * (Scalar(1) + (c() * (x.array() + k() * x.array().cube())).tanh());
   }
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
-    apply(x, y);
+    detail::check_cols(x, dim_, "gelu input");
+    detail::check_shape(y, x.rows(), dim_, "gelu output");
     ws.x = x;
+    detail::ensure_shape(ws.t, x.rows(), dim_);
+    ws.t.array() = (c() * (x.array() + k() * x.array().cube())).tanh();
+    y.array() = Scalar(0.5) * x.array() * (Scalar(1) + ws.t.array());
   }
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    check_shape(dy, ws.x.rows(), dim_, "activation backward dy");
+    detail::check_shape(dy, ws.x.rows(), dim_, "gelu backward dy");
     if (dx.size() == 0) return;
-    check_shape(dx, ws.x.rows(), dim_, "activation backward dx");
-    dx = dy.cwiseProduct(ws.x.unaryExpr([](Scalar v) { return DF(v); }));
+    detail::check_shape(dx, ws.x.rows(), dim_, "gelu backward dx");
+    const auto x = ws.x.array();
+    const auto t = ws.t.array();
+    dx.array() = dy.array() * (Scalar(0.5) * (Scalar(1) + t) +
+                               Scalar(0.5) * c() * x * (Scalar(1) - t.square()) * (Scalar(1) + Scalar(3) * k() * x.square()));
+  }
+
+ private:
+  static Scalar c() { return static_cast<Scalar>(0.79788456080286535588); }
+  static Scalar k() { return static_cast<Scalar>(0.044715); }
+  index_t dim_ = 0;
+};
+
+/// SiLU as a Module over rows of width `dim` (vectorised: Eigen's packet exp).
+template <class Scalar>
+class silu_module {
+ public:
+  using scalar = Scalar;
+  struct workspace {
+    matrix<Scalar> x, s;  // input and sigmoid(x) of the last forward
+  };
+  silu_module() = default;
+  explicit silu_module(index_t dim) : dim_(dim) {}
+  index_t input_dim() const { return dim_; }
+  index_t output_dim() const { return dim_; }
+
+  void apply(cref<Scalar> x, mref<Scalar> y) const {
+    detail::check_cols(x, dim_, "silu input");
+    detail::check_shape(y, x.rows(), dim_, "silu output");
+    y.array() = x.array() / (Scalar(1) + (-x.array()).exp());
+  }
+  void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
+    detail::check_cols(x, dim_, "silu input");
+    detail::check_shape(y, x.rows(), dim_, "silu output");
+    ws.x = x;
+    detail::ensure_shape(ws.s, x.rows(), dim_);
+    ws.s.array() = Scalar(1) / (Scalar(1) + (-x.array()).exp());
+    y.array() = x.array() * ws.s.array();
+  }
+  void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
+    detail::check_shape(dy, ws.x.rows(), dim_, "silu backward dy");
+    if (dx.size() == 0) return;
+    detail::check_shape(dx, ws.x.rows(), dim_, "silu backward dx");
+    const auto s = ws.s.array();
+    dx.array() = dy.array() * s * (Scalar(1) + ws.x.array() * (Scalar(1) - s));
   }
 
  private:
   index_t dim_ = 0;
 };
-}  // namespace detail
-
-/// GELU(tanh) as a Module over rows of width `dim`.
-template <class Scalar>
-using gelu = detail::activation<Scalar, &gelu_tanh<Scalar>, &gelu_tanh_grad<Scalar>>;
-/// SiLU as a Module over rows of width `dim`.
-template <class Scalar>
-using silu_module = detail::activation<Scalar, &silu<Scalar>, &silu_grad<Scalar>>;
 
 }  // namespace wbwam::nn

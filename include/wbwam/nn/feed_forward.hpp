@@ -41,7 +41,7 @@ class feed_forward {
   void apply(cref<Scalar> x, mref<Scalar> y, matrix<Scalar>& scratch) const {
     detail::ensure_shape(scratch, x.rows(), hidden_dim());
     fc1_.apply(x, scratch);
-    scratch = scratch.unaryExpr([](Scalar v) { return gelu_tanh(v); });
+    act_.apply(scratch, scratch);
     fc2_.apply(scratch, y);
   }
   /// Inference forward with a local scratch buffer (allocates); hot loops use the 3-argument overload.

@@ -86,11 +86,11 @@ class adamw {
       auto& p = reg[i];
       WBWAM_CHECK(p.value.rows() == m_[i].rows() && p.value.cols() == m_[i].cols(), "adamw::step: parameter '",
                   p.name, "' changed shape");
-      if (cfg_.weight_decay > 0 && (!cfg_.decay_only_matrices || p.ndim() >= 2))
-        p.value *= static_cast<Scalar>(1.0 - lr * cfg_.weight_decay);
+      const bool decay = cfg_.weight_decay > 0 && (!cfg_.decay_only_matrices || p.ndim() >= 2);
+      const auto keep = static_cast<Scalar>(decay ? 1.0 - lr * cfg_.weight_decay : 1.0);
       m_[i] = b1 * m_[i] + (Scalar(1) - b1) * p.grad;
       v_[i] = b2 * v_[i] + (Scalar(1) - b2) * p.grad.cwiseAbs2();
-      p.value.array() -= step_size * m_[i].array() / (v_[i].array().sqrt() * inv_sqrt_bc2 + eps);
+      p.value.array() = keep * p.value.array() - step_size * m_[i].array() / (v_[i].array().sqrt() * inv_sqrt_bc2 + eps);
     }
   }
 
