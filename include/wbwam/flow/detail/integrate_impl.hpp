@@ -84,6 +84,13 @@ struct lockstep_stepper {
   }
 };
 
+/// all_finite, with a vectorized fast path: a sum of finite values is finite unless it overflows,
+/// and any NaN or inf makes the sum non-finite, so only a non-finite sum needs the elementwise scan.
+template <TensorBackend Backend>
+bool all_finite_fast(typename Backend::const_view x) {
+  return is_finite(Backend::sum(x)) || Backend::all_finite(x);
+}
+
 template <TensorBackend Backend, OdeSolver O>
 void check_state(const char* what,
                  const char* name,
@@ -93,7 +100,7 @@ void check_state(const char* what,
               workspace.shape(), ", got ", Backend::shape(x));
   WBWAM_CHECK(workspace.buffers() >= O::buffers, what, ": the ", name, " workspace has ", workspace.buffers(),
               " buffers, expected at least ", O::buffers, " for ", O::name);
-  WBWAM_CHECK(Backend::all_finite(x), what, ": expected a finite ", name, " on entry, got NaN or inf");
+  WBWAM_CHECK(all_finite_fast<Backend>(x), what, ": expected a finite ", name, " on entry, got NaN or inf");
 }
 
 template <TensorBackend Backend>
@@ -111,7 +118,7 @@ void check_mask(const char* what, typename Backend::const_view x, typename Backe
 
 template <TensorBackend Backend>
 void check_result(const char* what, const char* name, typename Backend::const_view x) {
-  WBWAM_CHECK(Backend::all_finite(x), what, ": the ", name,
+  WBWAM_CHECK(all_finite_fast<Backend>(x), what, ": the ", name,
               " became non-finite (NaN or inf) during integration: expected a finite velocity field");
 }
 
