@@ -5,6 +5,8 @@
 #pragma once
 
 #include <array>
+#include <cmath>
+#include <type_traits>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -12,14 +14,22 @@
 #include "wbwam/config.hpp"
 #include "wbwam/core/fixed_string.hpp"
 #include "wbwam/core/scalar.hpp"
+#include "wbwam/kinematics/detail/simd.hpp"
 #include "wbwam/kinematics/model.hpp"
 
 namespace wbwam {
 
-/// sin and cos of one angle. The generic version calls unqualified sin/cos (so AD types are found
-/// by ADL); SIMD packets overload it (kinematics/simd.hpp) with one polynomial evaluation.
+/// sin and cos of one joint angle. Generic Scalars call unqualified sin/cos (AD types are found by
+/// ADL); SIMD packets overload it (kinematics/simd.hpp). For double, the branch-free polynomial of
+/// detail/simd.hpp (a few ulp for |x| ≤ 1e5, no libm call) is used, as on the SIMD lanes.
 template <class Scalar>
-inline void sin_cos(const Scalar& x, Scalar& s, Scalar& c) {
+[[gnu::always_inline]] inline void sin_cos(const Scalar& x, Scalar& s, Scalar& c) {
+  if constexpr (std::is_same_v<Scalar, double>) {
+    if (std::abs(x) <= 1e5) [[likely]] {
+      detail::sin_cos1(x, s, c);
+      return;
+    }
+  }
   using std::cos;
   using std::sin;
   s = sin(x);

@@ -66,11 +66,11 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
     for (index_t i = 0; i < n; ++i)
       for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t((t0 + i) * L + l)];
     if (!any_link) continue;
-    for (index_t k = 0; k < J; ++k) {
-      const int j = loss.model_joint(std::size_t(k));
-      const index_t d = off + k;
-      for (std::size_t i = 0; i < W; ++i) {
-        const index_t t = t0 + std::min<index_t>(index_t(i), n - 1), bt = b * T + t, r = norm.stats_row(t);
+    for (std::size_t i = 0; i < W; ++i) {  // lane-major: each lane reads one contiguous row
+      const index_t t = t0 + std::min<index_t>(index_t(i), n - 1), bt = b * T + t, r = norm.stats_row(t);
+      for (index_t k = 0; k < J; ++k) {
+        const int j = loss.model_joint(std::size_t(k));
+        const index_t d = off + k;
         double qh = 0, qt = 0;
         if (index_t(i) < n && data.valid_joint[std::size_t(t * J + k)]) {
           const double y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
@@ -118,12 +118,16 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
         k(0) = M(2, 1) - M(1, 2);
         k(1) = M(0, 2) - M(2, 0);
         k(2) = M(1, 0) - M(0, 1);
+        const lane k2 = lane_dot(k, k);
+        const lane cosine = lane(0.5) * (M(0, 0) + M(1, 1) + M(2, 2) - lane(1.0));
+        std::array<double, W> theta, kn;
         for (std::size_t i = 0; i < W; ++i) {
-          if (on[i] == 0) continue;
-          const double kn = std::sqrt(k(0)[i] * k(0)[i] + k(1)[i] * k(1)[i] + k(2)[i] * k(2)[i]);
-          const double theta = std::atan2(0.5 * kn, 0.5 * (M(0, 0)[i] + M(1, 1)[i] + M(2, 2)[i] - 1.0));
-          S_ori[g] += theta * theta;
-          if (kn > 0) tau_factor.set(i, -2.0 * c_ori[g] * theta / kn);
+          kn[i] = std::sqrt(k2[i]);
+          theta[i] = atan2_nonnegative(0.5 * kn[i], cosine[i]);
+        }
+        for (std::size_t i = 0; i < W; ++i) {
+          S_ori[g] += on[i] * theta[i] * theta[i];
+          tau_factor.set(i, on[i] != 0 && kn[i] > 0 ? -2.0 * c_ori[g] * theta[i] / kn[i] : 0.0);
         }
       }
       const int body = Model::frame_body(f);

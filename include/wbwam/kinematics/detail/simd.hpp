@@ -16,7 +16,7 @@ typedef std::int64_t i64x2 __attribute__((vector_size(16)));
 
 inline f64x2 splat2(double x) { return f64x2{x, x}; }
 
-inline void sin_cos2(f64x2 x, f64x2& s, f64x2& c) {
+[[gnu::always_inline]] inline void sin_cos2(f64x2 x, f64x2& s, f64x2& c) {
   // k = round(x · 2/π) with the 1.5·2^52 shifter; the low bits of t's representation are k mod 4.
   constexpr double two_over_pi = 0.63661977236758134308;
   constexpr double shifter = 6755399441055744.0;
@@ -55,6 +55,43 @@ inline void sin_cos2(f64x2 x, f64x2& s, f64x2& c) {
   const i64x2 srb = std::bit_cast<i64x2>(sr), crb = std::bit_cast<i64x2>(cr);
   s = std::bit_cast<f64x2>(((srb & ~swap) | (crb & swap)) ^ sign_s);
   c = std::bit_cast<f64x2>(((crb & ~swap) | (srb & swap)) ^ sign_c);
+}
+
+/// The same kernel for one double (the scalar FK path): no libm call, no branches.
+[[gnu::always_inline]] inline void sin_cos1(double x, double& s, double& c) {
+  constexpr double two_over_pi = 0.63661977236758134308;
+  constexpr double shifter = 6755399441055744.0;
+  constexpr double p1 = 1.57079632673412561417e+00;
+  constexpr double p2 = 6.07710050630396597660e-11;
+  constexpr double p3 = 2.02226624871116645580e-21;
+  const double t = x * two_over_pi + shifter;
+  const double k = t - shifter;
+  const double r = ((x - k * p1) - k * p2) - k * p3;
+  const double r2 = r * r;
+  double ps = -1.0 / 1307674368000.0;
+  ps = ps * r2 + 1.0 / 6227020800.0;
+  ps = ps * r2 - 1.0 / 39916800.0;
+  ps = ps * r2 + 1.0 / 362880.0;
+  ps = ps * r2 - 1.0 / 5040.0;
+  ps = ps * r2 + 1.0 / 120.0;
+  ps = ps * r2 - 1.0 / 6.0;
+  const double sr = r + r * r2 * ps;
+  double pc = 1.0 / 20922789888000.0;
+  pc = pc * r2 - 1.0 / 87178291200.0;
+  pc = pc * r2 + 1.0 / 479001600.0;
+  pc = pc * r2 - 1.0 / 3628800.0;
+  pc = pc * r2 + 1.0 / 40320.0;
+  pc = pc * r2 - 1.0 / 720.0;
+  pc = pc * r2 + 1.0 / 24.0;
+  pc = pc * r2 - 0.5;
+  const double cr = 1.0 + r2 * pc;
+  const std::uint64_t q = std::bit_cast<std::uint64_t>(t);
+  const std::uint64_t swap = std::uint64_t(0) - (q & 1u);
+  const std::uint64_t sign_s = (q & 2u) << 62;
+  const std::uint64_t sign_c = ((q + 1u) & 2u) << 62;
+  const std::uint64_t srb = std::bit_cast<std::uint64_t>(sr), crb = std::bit_cast<std::uint64_t>(cr);
+  s = std::bit_cast<double>(((srb & ~swap) | (crb & swap)) ^ sign_s);
+  c = std::bit_cast<double>(((crb & ~swap) | (srb & swap)) ^ sign_c);
 }
 
 }  // namespace wbwam::detail

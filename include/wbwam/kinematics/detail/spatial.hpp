@@ -68,11 +68,7 @@ inline matrix3<Scalar> rpy_to_rotation(const Scalar& roll, const Scalar& pitch, 
 }
 
 template <class Scalar>
-inline matrix3<Scalar> rodrigues(const vector3<Scalar>& a, const Scalar& angle) {
-  using std::cos;
-  using std::sin;
-  const Scalar s = sin(angle);
-  const Scalar c = cos(angle);
+inline matrix3<Scalar> rodrigues_sc(const vector3<Scalar>& a, const Scalar& s, const Scalar& c) {
   const Scalar t = Scalar(1) - c;
   matrix3<Scalar> R;
   R(0, 0) = c + t * a(0) * a(0);
@@ -85,6 +81,13 @@ inline matrix3<Scalar> rodrigues(const vector3<Scalar>& a, const Scalar& angle) 
   R(1, 2) = t * a(1) * a(2) - s * a(0);
   R(2, 1) = t * a(1) * a(2) + s * a(0);
   return R;
+}
+
+template <class Scalar>
+inline matrix3<Scalar> rodrigues(const vector3<Scalar>& a, const Scalar& angle) {
+  using std::cos;
+  using std::sin;
+  return rodrigues_sc(a, Scalar(sin(angle)), Scalar(cos(angle)));
 }
 
 /// R ← R · Rot(K, θ) given s = sin θ, c = cos θ. Rotating about −a by θ is rotating about a by −θ.
