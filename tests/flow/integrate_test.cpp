@@ -264,6 +264,13 @@ TEST(integrate, rejects_bad_input_with_expected_and_got) {
   x.data(0, 1) = std::numeric_limits<double>::quiet_NaN();
   m = error_of([&] { wbwam::integrate(field, sched, wbwam::euler{}, ws, E::view_of(x)); });
   EXPECT_NE(m.find("expected a finite state x on entry, got NaN or inf"), std::string::npos) << m;
+  x.data(0, 1) = -std::numeric_limits<double>::infinity();
+  m = error_of([&] { wbwam::integrate(field, sched, wbwam::euler{}, ws, E::view_of(x)); });
+  EXPECT_NE(m.find("expected a finite state x on entry, got NaN or inf"), std::string::npos) << m;
+  // Huge but finite values (their sum overflows) are accepted: the finite check is exact.
+  x.data.setConstant(6e307);  // 6 entries sum to 3.6e308 = inf; one Euler step doubles them to 1.2e308
+  EXPECT_EQ(error_of([&] { wbwam::integrate(field, wbwam::shifted_schedule(1), wbwam::euler{}, ws, E::view_of(x)); }),
+            "");
   x.data.setZero();
   E::fill(E::view_of(mask), 1.0);
   mask.data(1, 2) = 0.5;
