@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -114,6 +115,26 @@ TEST(FkLossGeodesic, MatchesEigenAngleAxisAndIsFiniteAtIdentity) {
   // Near identity the atan2 form keeps full relative precision (acos of the trace would not).
   const Eigen::Matrix3d R = Eigen::AngleAxisd(1e-7, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   EXPECT_NEAR(wbwam::rotation_angle_squared<double>(I, R), 1e-14, 1e-21);
+}
+
+TEST(FkLossGeodesic, LaneAtan2MatchesStdAtan2) {
+  wbwam::pcg32 g(9u, 9u);
+  auto check = [](double y, double x) {
+    const double a = wbwam::detail::atan2_nonnegative(y, x), b = std::atan2(y, x);
+    EXPECT_NEAR(a, b, 4 * std::numeric_limits<double>::epsilon() * std::max(1.0, std::abs(b))) << y << ", " << x;
+    if (b != 0) {
+      EXPECT_NEAR(a / b, 1.0, 8 * std::numeric_limits<double>::epsilon()) << y << ", " << x;
+    }
+  };
+  for (int k = 0; k < 100000; ++k) {
+    const double y = std::abs(wbwam::standard_normal(g)) * std::pow(10.0, wbwam::uniform(g, -8, 2));
+    const double x = wbwam::standard_normal(g) * std::pow(10.0, wbwam::uniform(g, -8, 2));
+    check(y, x);
+  }
+  for (double y : {0.0, 1e-300, 1e-12, 0.5, 1.0, 1e10})
+    for (double x : {-1e10, -1.0, -1e-12, 0.0, 1e-12, 0.41421356237309503, 1.0, 1e10}) check(y, x);
+  check(1.0, 1.0);
+  check(0.41421356237309503, 1.0);
 }
 
 TEST(FkLossGeodesic, GradientMatchesCentralDifferences) {
