@@ -24,8 +24,13 @@ struct bench_batch {
   typename Backend::tensor y0, eps, y_sigma, u, v_hat, mask, grad;
   std::vector<typename Backend::scalar> sigma, w;
   bench_batch()
-      : y0(Backend::make(shape)), eps(Backend::make(shape)), y_sigma(Backend::make(shape)), u(Backend::make(shape)),
-        v_hat(Backend::make(shape)), mask(Backend::make(shape)), grad(Backend::make(shape)) {
+      : y0(Backend::make(shape)),
+        eps(Backend::make(shape)),
+        y_sigma(Backend::make(shape)),
+        u(Backend::make(shape)),
+        v_hat(Backend::make(shape)),
+        mask(Backend::make(shape)),
+        grad(Backend::make(shape)) {
     using S = typename Backend::scalar;
     pcg32 g(7);
     std::vector<sample_annotation<g1_wuji_layout>> ann;
@@ -59,9 +64,9 @@ void loss_assembly(benchmark::State& state) {
     }
     st.template prepare<Backend>(Backend::view_of(f.y0), Backend::view_of(f.y_sigma), Backend::view_of(f.u),
                                  Backend::view_of(std::as_const(f.mask)));
-    const S l = st.template loss<Backend>(Backend::view_of(std::as_const(f.v_hat)), Backend::view_of(std::as_const(f.u)),
-                                          Backend::view_of(std::as_const(f.mask)), std::span<const S>(f.w),
-                                          Backend::view_of(f.grad));
+    const S l = st.template loss<Backend>(Backend::view_of(std::as_const(f.v_hat)),
+                                          Backend::view_of(std::as_const(f.u)), Backend::view_of(std::as_const(f.mask)),
+                                          std::span<const S>(f.w), Backend::view_of(f.grad));
     benchmark::DoNotOptimize(l);
     benchmark::ClobberMemory();
   }

@@ -27,8 +27,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     n.unnormalize(chunk);
   }
   const wbwam::normalization_stats back = wbwam::stats_from_json(wbwam::stats_to_json(s));
-  if (back.mode != s.mode || back.dim != s.dim || back.horizon != s.horizon || back.q01 != s.q01 ||
-      back.q99 != s.q99 || back.mean != s.mean || back.std != s.std || back.min != s.min || back.max != s.max)
+  if (back.mode != s.mode || back.dim != s.dim || back.horizon != s.horizon || back.q01 != s.q01 || back.q99 != s.q99 ||
+      back.mean != s.mean || back.std != s.std || back.min != s.min || back.max != s.max)
     std::abort();  // the writer and the reader disagree
   return 0;
 }

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Masks from source annotations: G1 sources, temporal padding, layout padding, a generic layout.
+#include "wbwam/masking/mask_builder.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -7,7 +9,6 @@
 
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
-#include "wbwam/masking/mask_builder.hpp"
 
 namespace {
 using namespace wbwam;

@@ -18,8 +18,13 @@ struct flow_batch {
   std::vector<scalar> sigma, w;
 
   flow_batch(shape3 s, pcg32& g, double mask_zero_fraction)
-      : y0(Backend::make(s)), eps(Backend::make(s)), y_sigma(Backend::make(s)), u(Backend::make(s)),
-        v_hat(Backend::make(s)), mask(Backend::make(s)), grad(Backend::make(s)) {
+      : y0(Backend::make(s)),
+        eps(Backend::make(s)),
+        y_sigma(Backend::make(s)),
+        u(Backend::make(s)),
+        v_hat(Backend::make(s)),
+        mask(Backend::make(s)),
+        grad(Backend::make(s)) {
     for (index_t b = 0; b < s.batch; ++b) {
       sigma.push_back(scalar(uniform(g, 0.05, 0.95)));
       w.push_back(scalar(uniform(g, 0.2, 1.8)));

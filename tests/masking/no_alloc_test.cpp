@@ -5,10 +5,9 @@
 // Eigen heap allocation asserts while disallowed).
 #define EIGEN_RUNTIME_NO_MALLOC
 #undef NDEBUG  // keep Eigen's malloc assertion live in Release builds
-#include <Eigen/Core>
-
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
 #include <array>
 #include <atomic>
 #include <cstdlib>
@@ -96,8 +95,7 @@ void loss_assembly_allocates_nothing() {
   test::flow_batch<Backend> f(s, g, 0.0);
   // Reference masks: video+body+hand, video+hand and text+body samples, some with an episode end.
   std::vector<sample_annotation<g1_wuji_layout>> ann;
-  for (index_t b = 0; b < 16; ++b)
-    ann.push_back(g1_annotation(static_cast<g1_source>(b % 3), b % 4 == 0 ? 20 : 32));
+  for (index_t b = 0; b < 16; ++b) ann.push_back(g1_annotation(static_cast<g1_source>(b % 3), b % 4 == 0 ? 20 : 32));
   std::array<bool, 16> has_video{};
   typename Backend::tensor vid_v = Backend::make({16, 5, 64}), vid_u = Backend::make({16, 5, 64}),
                            vid_g = Backend::make({16, 5, 64});
@@ -110,8 +108,7 @@ void loss_assembly_allocates_nothing() {
     build_action_mask<g1_wuji_layout, Backend>(f.m(f.mask), ann, has_video);
     f.make_path();
     ref.template prepare<Backend>(f.m(f.y0), f.m(f.y_sigma), f.m(f.u), f.c(f.mask));
-    sink += ref.template loss<Backend>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), std::span<const scalar>(f.w),
-                                       f.m(f.grad));
+    sink += ref.template loss<Backend>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), std::span<const scalar>(f.w), f.m(f.grad));
     sink += per_sample.template loss<Backend>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), std::span<const scalar>(f.w),
                                               f.m(f.grad));
     sink += no_masking{}.template loss<Backend>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), std::span<const scalar>(f.w),

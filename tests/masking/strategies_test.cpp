@@ -1,18 +1,18 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Mask strategies: zeroed targets, losses vs independent hand loops, gradients vs central differences
 // and vs Eigen::AutoDiffScalar, masked-mean Σ M = 0 handling, Eigen vs plain backend, rejections.
+#include "wbwam/masking/strategies.hpp"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
 #include <cmath>
 #include <span>
-
-#include <Eigen/Core>
 #include <unsupported/Eigen/AutoDiff>
 
 #include "masking_support.hpp"
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
-#include "wbwam/masking/strategies.hpp"
 
 namespace {
 using namespace wbwam;
@@ -190,8 +190,12 @@ TEST(Strategies, EigenAndPlainBackendsAgree) {
   auto copy_in = [](const EB::tensor& from, PB::tensor& to) {
     for (index_t i = 0; i < from.data.size(); ++i) to.values[static_cast<std::size_t>(i)] = from.data.data()[i];
   };
-  for (auto [e, q] : {std::pair{&f.y0, &p.y0}, {&f.eps, &p.eps}, {&f.y_sigma, &p.y_sigma}, {&f.u, &p.u},
-                      {&f.v_hat, &p.v_hat}, {&f.mask, &p.mask}})
+  for (auto [e, q] : {std::pair{&f.y0, &p.y0},
+                      {&f.eps, &p.eps},
+                      {&f.y_sigma, &p.y_sigma},
+                      {&f.u, &p.u},
+                      {&f.v_hat, &p.v_hat},
+                      {&f.mask, &p.mask}})
     copy_in(*e, *q);
   p.w = f.w;
   auto run = [&](const auto& st) {
@@ -200,8 +204,8 @@ TEST(Strategies, EigenAndPlainBackendsAgree) {
     st.template prepare<EB>(fe.m(fe.y0), fe.m(fe.y_sigma), fe.m(fe.u), fe.c(fe.mask));
     st.template prepare<PB>(pe.m(pe.y0), pe.m(pe.y_sigma), pe.m(pe.u), pe.c(pe.mask));
     const double le = loss_of(st, fe);
-    const double lp = st.template loss<PB>(pe.c(pe.v_hat), pe.c(pe.u), pe.c(pe.mask), std::span<const double>(pe.w),
-                                           pe.m(pe.grad));
+    const double lp =
+        st.template loss<PB>(pe.c(pe.v_hat), pe.c(pe.u), pe.c(pe.mask), std::span<const double>(pe.w), pe.m(pe.grad));
     EXPECT_NEAR(le, lp, 1e-13 * (1 + std::abs(le)));
     for (index_t i = 0; i < s.size(); ++i) {
       EXPECT_NEAR(fe.grad.data.data()[i], pe.grad.values[static_cast<std::size_t>(i)], 1e-15);
@@ -219,8 +223,8 @@ TEST(Strategies, FloatInstantiation) {
   pcg32 g(7);
   test::flow_batch<FB> f({2, 4, 96}, g, 0.3);
   reference_masking{}.prepare<FB>(f.m(f.y0), f.m(f.y_sigma), f.m(f.u), f.c(f.mask));
-  const float l = reference_masking{}.loss<FB>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), std::span<const float>(f.w),
-                                               f.m(f.grad));
+  const float l =
+      reference_masking{}.loss<FB>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), std::span<const float>(f.w), f.m(f.grad));
   double hand = 0;
   for (index_t b = 0; b < 2; ++b) {
     double per = 0;
@@ -252,7 +256,8 @@ TEST(Strategies, AutoDiffLossDerivativesEqualTheGradientOutput) {
     const ad l = st.template loss<AB>(AB::view_of(v_hat), AB::view_of(u), AB::view_of(mask), std::span<const ad>(w),
                                       AB::view_of(grad));
     for (int i = 0; i < n; ++i)
-      EXPECT_NEAR(l.derivatives()(i), grad.data.data()[i].value(), 1e-14) << std::remove_cvref_t<decltype(st)>::name << " entry " << i;
+      EXPECT_NEAR(l.derivatives()(i), grad.data.data()[i].value(), 1e-14)
+          << std::remove_cvref_t<decltype(st)>::name << " entry " << i;
   };
   check(reference_masking{});
   check(masked_mean_masking{});
@@ -305,10 +310,12 @@ TEST(Strategies, BadInputIsAnError) {
   bad_eps.eps = -1;
   expect_error([&] { bad_eps.loss<EB>(f.c(f.v_hat), f.c(f.u), f.c(f.mask), f.w, f.m(f.grad)); }, "eps");
   EB::tensor empty = EB::make({0, 3, 8});
-  expect_error([&] {
-    st.loss<EB>(EB::view_of(std::as_const(empty)), EB::view_of(std::as_const(empty)),
-                EB::view_of(std::as_const(empty)), std::span<const double>(), EB::view_of(empty));
-  }, "non-empty");
+  expect_error(
+      [&] {
+        st.loss<EB>(EB::view_of(std::as_const(empty)), EB::view_of(std::as_const(empty)),
+                    EB::view_of(std::as_const(empty)), std::span<const double>(), EB::view_of(empty));
+      },
+      "non-empty");
 }
 
 TEST(Strategies, ZeroMaskedReZeroesInferenceState) {

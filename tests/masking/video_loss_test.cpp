@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Video loss: excludes the conditioning frame 0, zero for samples without video, gradient checks.
+#include "wbwam/masking/video_loss.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -10,7 +12,6 @@
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
 #include "wbwam/core/random.hpp"
-#include "wbwam/masking/video_loss.hpp"
 
 namespace {
 using namespace wbwam;
@@ -21,8 +22,7 @@ struct video_batch {
   EB::tensor v_hat, u, grad;
   std::vector<double> w;
   std::array<bool, 4> has_video{true, false, true, true};
-  explicit video_batch(pcg32& g, shape3 s = {4, 5, 12})
-      : v_hat(EB::make(s)), u(EB::make(s)), grad(EB::make(s)) {
+  explicit video_batch(pcg32& g, shape3 s = {4, 5, 12}) : v_hat(EB::make(s)), u(EB::make(s)), grad(EB::make(s)) {
     for (index_t i = 0; i < v_hat.data.size(); ++i) {
       v_hat.data.data()[i] = normal(g, 0, 1);
       u.data.data()[i] = normal(g, 0, 1);
@@ -114,8 +114,8 @@ TEST(VideoLoss, PlainBackendAgrees) {
     pv.values[static_cast<std::size_t>(i)] = f.v_hat.data.data()[i];
     pu.values[static_cast<std::size_t>(i)] = f.u.data.data()[i];
   }
-  const double lp = video_loss<PB>(PB::view_of(std::as_const(pv)), PB::view_of(std::as_const(pu)), f.has_video,
-                                   f.w, PB::view_of(pg));
+  const double lp =
+      video_loss<PB>(PB::view_of(std::as_const(pv)), PB::view_of(std::as_const(pu)), f.has_video, f.w, PB::view_of(pg));
   EXPECT_NEAR(le, lp, 1e-15);
   for (index_t i = 0; i < s.size(); ++i) EXPECT_EQ(pg.values[static_cast<std::size_t>(i)], f.grad.data.data()[i]);
 }
@@ -126,12 +126,12 @@ TEST(VideoLoss, BadInputIsAnError) {
   EXPECT_THROW(one_frame.loss(), wbwam::error);
   video_batch f(g);
   std::array<bool, 3> short_flags{true, true, true};
-  EXPECT_THROW(video_loss<EB>(EB::view_of(std::as_const(f.v_hat)), EB::view_of(std::as_const(f.u)), short_flags,
-                              f.w, EB::view_of(f.grad)),
+  EXPECT_THROW(video_loss<EB>(EB::view_of(std::as_const(f.v_hat)), EB::view_of(std::as_const(f.u)), short_flags, f.w,
+                              EB::view_of(f.grad)),
                wbwam::error);
   EB::tensor wrong = EB::make({4, 5, 11});
-  EXPECT_THROW(video_loss<EB>(EB::view_of(std::as_const(f.v_hat)), EB::view_of(std::as_const(wrong)), f.has_video,
-                              f.w, EB::view_of(f.grad)),
+  EXPECT_THROW(video_loss<EB>(EB::view_of(std::as_const(f.v_hat)), EB::view_of(std::as_const(wrong)), f.has_video, f.w,
+                              EB::view_of(f.grad)),
                wbwam::error);
   f.u.data(3, 2) = NAN;
   EXPECT_THROW(f.loss(), wbwam::error);

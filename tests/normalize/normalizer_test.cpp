@@ -1,25 +1,26 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Normalizer: closed forms per mode (restated from the WB-WAM reference in this file), exact round
 // trips, clamping, degenerate and pass-through dims, step-wise vs per-dim stats, AD and float scalars.
+#include "wbwam/normalize/normalizer.hpp"
+
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <Eigen/Core>
+#include <cmath>
 #include <unsupported/Eigen/AutoDiff>
 
 #include "test_support.hpp"
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
-#include "wbwam/normalize/normalizer.hpp"
 
 namespace {
 using namespace wbwam;
 using test::table;
 using chunk_t = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-constexpr norm_mode all_modes[] = {norm_mode::raw,          norm_mode::dummy,   norm_mode::min_max,
+constexpr norm_mode all_modes[] = {norm_mode::raw,          norm_mode::dummy,        norm_mode::min_max,
                                    norm_mode::q01_q99,      norm_mode::q01_q99_tail, norm_mode::z_score,
-                                   norm_mode::z_score_tail, norm_mode::tanh,    norm_mode::q99_clamped};
+                                   norm_mode::z_score_tail, norm_mode::tanh,         norm_mode::q99_clamped};
 
 // --- an independent oracle: the reference formulas, written out per element ------------------------
 double tail_oracle(double x, double lo, double hi, double mu) {
@@ -39,16 +40,22 @@ double oracle(norm_mode m, double x, const normalization_stats& s, index_t r, in
   };
   auto zscore = [](double v, double mu, double sd) { return sd < 1e-4 ? v - mu : (v - mu) / (sd + 1e-8); };
   switch (m) {
-    case norm_mode::raw: return x;
-    case norm_mode::dummy: return clamp5(x);
-    case norm_mode::min_max: return clamp5(affine(x, s.min(r, d), s.max(r, d)));
-    case norm_mode::q01_q99: return clamp5(affine(x, s.q01(r, d), s.q99(r, d)));
+    case norm_mode::raw:
+      return x;
+    case norm_mode::dummy:
+      return clamp5(x);
+    case norm_mode::min_max:
+      return clamp5(affine(x, s.min(r, d), s.max(r, d)));
+    case norm_mode::q01_q99:
+      return clamp5(affine(x, s.q01(r, d), s.q99(r, d)));
     case norm_mode::q01_q99_tail:
       return clamp5(affine(tail_oracle(x, s.q01(r, d), s.q99(r, d), s.mean(r, d)), s.q01(r, d), s.q99(r, d)));
-    case norm_mode::z_score: return clamp5(zscore(x, s.mean(r, d), s.std(r, d)));
+    case norm_mode::z_score:
+      return clamp5(zscore(x, s.mean(r, d), s.std(r, d)));
     case norm_mode::z_score_tail:
       return clamp5(zscore(tail_oracle(x, s.q01(r, d), s.q99(r, d), s.mean(r, d)), s.mean(r, d), s.std(r, d)));
-    case norm_mode::tanh: return std::tanh(affine(x, s.q01(r, d), s.q99(r, d)));
+    case norm_mode::tanh:
+      return std::tanh(affine(x, s.q01(r, d), s.q99(r, d)));
     case norm_mode::q99_clamped: {
       const double y = affine(x, s.q01(r, d), s.q99(r, d));
       return y > 1.0 ? 1.0 : (y < -1.0 ? -1.0 : y);
@@ -80,7 +87,8 @@ TEST_P(EveryMode, MatchesTheClosedFormElementwise) {
     n.normalize(x);
     for (index_t t = 0; t < x.rows(); ++t)
       for (index_t d = 0; d < x.cols(); ++d) {
-        const double want = d >= 10 && m != norm_mode::dummy ? x0(t, d) : oracle(m, x0(t, d), s, s.step_wise() ? t : 0, d);
+        const double want =
+            d >= 10 && m != norm_mode::dummy ? x0(t, d) : oracle(m, x0(t, d), s, s.step_wise() ? t : 0, d);
         EXPECT_NEAR(x(t, d), want, 1e-12 * (1.0 + std::abs(want)))
             << to_string(m) << " horizon " << horizon << " at " << t << "," << d;
       }
@@ -117,7 +125,7 @@ TEST_P(EveryMode, RoundTripIsExactInsideTheClampRange) {
           ++clamped;
         }
       }
-    EXPECT_GT(checked, m == norm_mode::q99_clamped ? 50 : 200);  // q99-clamped saturates at ±1
+    EXPECT_GT(checked, m == norm_mode::q99_clamped ? 50 : 200);                      // q99-clamped saturates at ±1
     const bool tail = m == norm_mode::q01_q99_tail || m == norm_mode::z_score_tail;  // compresses outliers
     if (m != norm_mode::raw && m != norm_mode::tanh && !tail) {
       EXPECT_GT(clamped, 0) << "outliers must reach the clamp";
@@ -125,13 +133,12 @@ TEST_P(EveryMode, RoundTripIsExactInsideTheClampRange) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, EveryMode, ::testing::ValuesIn(all_modes),
-                         [](const auto& info) {
-                           std::string n(to_string(info.param));
-                           for (char& c : n)
-                             if (c == '/' || c == '-') c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(Modes, EveryMode, ::testing::ValuesIn(all_modes), [](const auto& info) {
+  std::string n(to_string(info.param));
+  for (char& c : n)
+    if (c == '/' || c == '-') c = '_';
+  return n;
+});
 
 normalization_stats one_dim_q(double lo, double hi, norm_mode m = norm_mode::q01_q99) {
   normalization_stats s;
@@ -276,8 +283,8 @@ TEST(Normalizer, IsClippedFlagsValuesBeyondFive) {
 TEST(Normalizer, AutoDiffDerivativesMatchCentralDifferences) {
   using ad = Eigen::AutoDiffScalar<Eigen::VectorXd>;
   pcg32 g(21);
-  for (norm_mode m : {norm_mode::q01_q99, norm_mode::q01_q99_tail, norm_mode::z_score_tail, norm_mode::tanh,
-                      norm_mode::min_max}) {
+  for (norm_mode m :
+       {norm_mode::q01_q99, norm_mode::q01_q99_tail, norm_mode::z_score_tail, norm_mode::tanh, norm_mode::min_max}) {
     const normalizer n(test::random_stats(m, 4, 8, g));
     for (index_t d = 0; d < 8; ++d) {
       for (double y : {-0.7, 0.1, 0.93, 3.5, -4.2}) {
@@ -329,7 +336,8 @@ TEST(Normalizer, EigenAndPlainBackendsAgreeWithTheChunkCall) {
   PB::tensor tp = PB::make(s);
   for (index_t b = 0; b < 3; ++b)
     for (index_t t = 0; t < 16; ++t)
-      for (index_t d = 0; d < 96; ++d) EB::at(EB::view_of(te), b, t, d) = PB::at(PB::view_of(tp), b, t, d) = uniform(g, -4, 4);
+      for (index_t d = 0; d < 96; ++d)
+        EB::at(EB::view_of(te), b, t, d) = PB::at(PB::view_of(tp), b, t, d) = uniform(g, -4, 4);
   const EB::tensor orig = te;
   n.normalize_tensor<EB>(EB::view_of(te));
   n.normalize_tensor<PB>(PB::view_of(tp));

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Stats files: bit-exact save/load round trips and every rejection path.
+#include "wbwam/io/stats_json.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -7,7 +9,6 @@
 #include <string>
 
 #include "test_support.hpp"
-#include "wbwam/io/stats_json.hpp"
 #include "wbwam/normalize/normalizer.hpp"
 
 namespace {
@@ -99,7 +100,9 @@ TEST(StatsJson, ExpectationMismatchesAreErrors) {
 }
 
 // A minimal valid file to mutate.
-std::string file(const std::string& mode, const std::string& shape, const std::string& stats,
+std::string file(const std::string& mode,
+                 const std::string& shape,
+                 const std::string& stats,
                  const std::string& extra = "") {
   return R"({"format": "wbwam.normalization_stats", "version": 1, "mode": ")" + mode +
          R"(", "layout": "x", "shape": )" + shape + R"(, "stats": )" + stats + extra + "}";

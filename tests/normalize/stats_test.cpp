@@ -193,7 +193,12 @@ TEST(Validate, RejectsEveryMalformedStat) {
   expect_reject([](auto& s) { s.q01(3, 4) = s.q99(3, 4) + 0.1; }, "q01 <= q99");
   expect_reject([](auto& s) { s.min(2, 1) = s.max(2, 1) + 1.0; }, "min <= max");
   expect_reject([](auto& s) { s.std(1, 1) = -0.5; }, ">= 0");
-  expect_reject([](auto& s) { s.q01(0, 1) = -1e308; s.q99(0, 1) = 1e308; }, "finite range");
+  expect_reject(
+      [](auto& s) {
+        s.q01(0, 1) = -1e308;
+        s.q99(0, 1) = 1e308;
+      },
+      "finite range");
   expect_reject([](auto& s) { s.q99.resize(4, 5); }, "'q99': expected shape [4, 6]");
   expect_reject([](auto& s) { s.std.resize(0, 0); }, "'std': expected shape");
   expect_reject([](auto& s) { s.horizon = -1; }, "horizon");

@@ -34,8 +34,11 @@ struct nameless {
   template <TensorBackend B>
   void prepare(typename B::view, typename B::view, typename B::view, typename B::const_view) const {}
   template <TensorBackend B>
-  typename B::scalar loss(typename B::const_view, typename B::const_view, typename B::const_view,
-                          std::span<const typename B::scalar>, typename B::view) const {
+  typename B::scalar loss(typename B::const_view,
+                          typename B::const_view,
+                          typename B::const_view,
+                          std::span<const typename B::scalar>,
+                          typename B::view) const {
     return {};
   }
 };
@@ -47,7 +50,9 @@ struct no_gradient {
   template <TensorBackend B>
   void prepare(typename B::view, typename B::view, typename B::view, typename B::const_view) const {}
   template <TensorBackend B>
-  typename B::scalar loss(typename B::const_view, typename B::const_view, typename B::const_view,
+  typename B::scalar loss(typename B::const_view,
+                          typename B::const_view,
+                          typename B::const_view,
                           std::span<const typename B::scalar>) const {
     return {};
   }

@@ -25,11 +25,11 @@ namespace wbwam {
 
 /// What the caller will use the stats for; every field that is set must match or loading fails.
 struct stats_expectation {
-  std::optional<norm_mode> mode;     ///< exactly this mode
-  std::optional<index_t> dim;        ///< exactly this stats width D
-  std::optional<index_t> horizon;    ///< the chunk horizon to normalize: step-wise stats need T_s ≥ it
-  std::optional<bool> step_wise;     ///< require step-wise (true) or per-dim (false) stats
-  std::optional<std::string> layout; ///< exactly this layout name
+  std::optional<norm_mode> mode;      ///< exactly this mode
+  std::optional<index_t> dim;         ///< exactly this stats width D
+  std::optional<index_t> horizon;     ///< the chunk horizon to normalize: step-wise stats need T_s ≥ it
+  std::optional<bool> step_wise;      ///< require step-wise (true) or per-dim (false) stats
+  std::optional<std::string> layout;  ///< exactly this layout name
 };
 
 /// Throws wbwam::error naming the first field of `expect` that `s` does not satisfy.

@@ -24,13 +24,14 @@ namespace wbwam {
 /// the wrong length are wbwam::error. Models: `reference_masking`, `masked_mean_masking`, `no_masking`
 /// (masking/strategies.hpp).
 template <class S, class Backend>
-concept MaskStrategy =
-    TensorBackend<Backend> &&
-    requires { { S::name } -> std::convertible_to<std::string_view>; } &&
-    requires(const S& s, typename Backend::view v, typename Backend::const_view cv,
-             std::span<const typename Backend::scalar> w) {
-      s.template prepare<Backend>(v, v, v, cv);
-      { s.template loss<Backend>(cv, cv, cv, w, v) } -> std::convertible_to<typename Backend::scalar>;
-    };
+concept MaskStrategy = TensorBackend<Backend> && requires {
+  { S::name } -> std::convertible_to<std::string_view>;
+} && requires(const S& s,
+              typename Backend::view v,
+              typename Backend::const_view cv,
+              std::span<const typename Backend::scalar> w) {
+  s.template prepare<Backend>(v, v, v, cv);
+  { s.template loss<Backend>(cv, cv, cv, w, v) } -> std::convertible_to<typename Backend::scalar>;
+};
 
 }  // namespace wbwam

@@ -52,7 +52,8 @@ struct sample_annotation {
 /// but allocation-free. Errors: mask width ≠ Layout::dim, samples.size() ≠ B, has_video.size() ∉ {0, B},
 /// negative valid_steps.
 template <class Layout, TensorBackend Backend>
-void build_action_mask(typename Backend::view mask, std::span<const sample_annotation<Layout>> samples,
+void build_action_mask(typename Backend::view mask,
+                       std::span<const sample_annotation<Layout>> samples,
                        std::span<bool> has_video = {}) {
   using Scalar = typename Backend::scalar;
   const shape3 s = Backend::shape(typename Backend::const_view(mask));
@@ -83,13 +84,16 @@ enum class g1_source {
 };
 
 /// The annotation of a sample from `source` whose episode ends `valid_steps` rows into the chunk.
-constexpr sample_annotation<g1_wuji_layout> g1_annotation(
-    g1_source source, index_t valid_steps = std::numeric_limits<index_t>::max()) {
+constexpr sample_annotation<g1_wuji_layout> g1_annotation(g1_source source,
+                                                          index_t valid_steps = std::numeric_limits<index_t>::max()) {
   using set = block_set<g1_wuji_layout>;
   switch (source) {
-    case g1_source::video_body_hand: return {set::all(), true, valid_steps};
-    case g1_source::video_hand: return {set::of<"left_hand", "right_hand">(), true, valid_steps};
-    case g1_source::text_body: return {set::of<"body", "root">(), false, valid_steps};
+    case g1_source::video_body_hand:
+      return {set::all(), true, valid_steps};
+    case g1_source::video_hand:
+      return {set::of<"left_hand", "right_hand">(), true, valid_steps};
+    case g1_source::text_body:
+      return {set::of<"body", "root">(), false, valid_steps};
   }
   return {set::none(), false, valid_steps};
 }

@@ -23,12 +23,16 @@ struct reference_masking {
   static constexpr std::string_view name = "reference";
 
   template <TensorBackend Backend>
-  void prepare(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
+  void prepare(typename Backend::view y0,
+               typename Backend::view y_sigma,
+               typename Backend::view u,
                typename Backend::const_view mask) const;
 
   template <TensorBackend Backend>
-  typename Backend::scalar loss(typename Backend::const_view v_hat, typename Backend::const_view u,
-                                typename Backend::const_view mask, std::span<const typename Backend::scalar> w,
+  typename Backend::scalar loss(typename Backend::const_view v_hat,
+                                typename Backend::const_view u,
+                                typename Backend::const_view mask,
+                                std::span<const typename Backend::scalar> w,
                                 typename Backend::view grad) const;
 };
 
@@ -52,12 +56,16 @@ struct masked_mean_masking {
   bool zero_inputs = false;
 
   template <TensorBackend Backend>
-  void prepare(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
+  void prepare(typename Backend::view y0,
+               typename Backend::view y_sigma,
+               typename Backend::view u,
                typename Backend::const_view mask) const;
 
   template <TensorBackend Backend>
-  typename Backend::scalar loss(typename Backend::const_view v_hat, typename Backend::const_view u,
-                                typename Backend::const_view mask, std::span<const typename Backend::scalar> w,
+  typename Backend::scalar loss(typename Backend::const_view v_hat,
+                                typename Backend::const_view u,
+                                typename Backend::const_view mask,
+                                std::span<const typename Backend::scalar> w,
                                 typename Backend::view grad) const;
 };
 
@@ -67,12 +75,16 @@ struct no_masking {
   static constexpr std::string_view name = "none";
 
   template <TensorBackend Backend>
-  void prepare(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
+  void prepare(typename Backend::view y0,
+               typename Backend::view y_sigma,
+               typename Backend::view u,
                typename Backend::const_view mask) const;
 
   template <TensorBackend Backend>
-  typename Backend::scalar loss(typename Backend::const_view v_hat, typename Backend::const_view u,
-                                typename Backend::const_view mask, std::span<const typename Backend::scalar> w,
+  typename Backend::scalar loss(typename Backend::const_view v_hat,
+                                typename Backend::const_view u,
+                                typename Backend::const_view mask,
+                                std::span<const typename Backend::scalar> w,
                                 typename Backend::view grad) const;
 };
 

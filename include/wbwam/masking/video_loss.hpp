@@ -17,9 +17,11 @@ namespace wbwam {
 /// allocation. Errors: F < 2, mismatched shapes, non-finite v̂ or u, spans of the wrong length,
 /// non-finite or negative weights.
 template <TensorBackend Backend>
-typename Backend::scalar video_loss(typename Backend::const_view v_hat, typename Backend::const_view u,
+typename Backend::scalar video_loss(typename Backend::const_view v_hat,
+                                    typename Backend::const_view u,
                                     std::span<const bool> has_video,
-                                    std::span<const typename Backend::scalar> w, typename Backend::view grad);
+                                    std::span<const typename Backend::scalar> w,
+                                    typename Backend::view grad);
 
 }  // namespace wbwam
 

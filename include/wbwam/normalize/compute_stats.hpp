@@ -29,7 +29,8 @@ inline double quantile_linear(std::span<const double> sorted, double q);
 /// Errors: mask shape ≠ data shape, mask entries other than 0/1, non-finite valid data, dim > W, and a
 /// (t, d) or d without a single valid entry (the error names it: stats there would be invented).
 template <TensorBackend Backend>
-normalization_stats compute_stats(typename Backend::const_view data, typename Backend::const_view mask,
+normalization_stats compute_stats(typename Backend::const_view data,
+                                  typename Backend::const_view mask,
                                   const stats_options& options = {});
 
 /// The same with every entry valid.

@@ -73,11 +73,15 @@ class normalizer {
   template <class Derived>
   void normalize(Eigen::MatrixBase<Derived>& chunk) const;
   template <class Derived>
-  void normalize(Eigen::MatrixBase<Derived>&& chunk) const { normalize(chunk); }
+  void normalize(Eigen::MatrixBase<Derived>&& chunk) const {
+    normalize(chunk);
+  }
   template <class Derived>
   void unnormalize(Eigen::MatrixBase<Derived>& chunk) const;
   template <class Derived>
-  void unnormalize(Eigen::MatrixBase<Derived>&& chunk) const { unnormalize(chunk); }
+  void unnormalize(Eigen::MatrixBase<Derived>&& chunk) const {
+    unnormalize(chunk);
+  }
 
   /// Un-normalize only dims [first, last) of a [T, W] chunk in place (e.g. the 29 body dims for the
   /// FK loss: `unnormalize_dims(x0_hat, 0, 29)`); other columns are untouched. Needs 0 ≤ first ≤ last ≤ W.

@@ -34,28 +34,39 @@ enum class norm_mode { raw, dummy, min_max, q01_q99, q01_q99_tail, z_score, z_sc
 
 inline constexpr std::string_view to_string(norm_mode m) {
   switch (m) {
-    case norm_mode::raw: return "raw";
-    case norm_mode::dummy: return "dummy";
-    case norm_mode::min_max: return "min/max";
-    case norm_mode::q01_q99: return "q01/q99";
-    case norm_mode::q01_q99_tail: return "q01/q99-tail";
-    case norm_mode::z_score: return "z-score";
-    case norm_mode::z_score_tail: return "z-score-tail";
-    case norm_mode::tanh: return "tanh";
-    case norm_mode::q99_clamped: return "q99-clamped";
+    case norm_mode::raw:
+      return "raw";
+    case norm_mode::dummy:
+      return "dummy";
+    case norm_mode::min_max:
+      return "min/max";
+    case norm_mode::q01_q99:
+      return "q01/q99";
+    case norm_mode::q01_q99_tail:
+      return "q01/q99-tail";
+    case norm_mode::z_score:
+      return "z-score";
+    case norm_mode::z_score_tail:
+      return "z-score-tail";
+    case norm_mode::tanh:
+      return "tanh";
+    case norm_mode::q99_clamped:
+      return "q99-clamped";
   }
   return "?";
 }
 
 /// Inverse of `to_string`; an unknown name is a wbwam::error listing the known ones.
 inline norm_mode parse_norm_mode(std::string_view s) {
-  constexpr norm_mode all[] = {norm_mode::raw,     norm_mode::dummy,        norm_mode::min_max,
-                               norm_mode::q01_q99, norm_mode::q01_q99_tail, norm_mode::z_score,
-                               norm_mode::z_score_tail, norm_mode::tanh,    norm_mode::q99_clamped};
+  constexpr norm_mode all[] = {norm_mode::raw,          norm_mode::dummy,        norm_mode::min_max,
+                               norm_mode::q01_q99,      norm_mode::q01_q99_tail, norm_mode::z_score,
+                               norm_mode::z_score_tail, norm_mode::tanh,         norm_mode::q99_clamped};
   for (norm_mode m : all)
     if (to_string(m) == s) return m;
-  detail::raise(detail::concat("normalization mode: expected one of raw, dummy, min/max, q01/q99, q01/q99-tail, "
-                               "z-score, z-score-tail, tanh, q99-clamped; got \"", s, "\""));
+  detail::raise(
+      detail::concat("normalization mode: expected one of raw, dummy, min/max, q01/q99, q01/q99-tail, "
+                     "z-score, z-score-tail, tanh, q99-clamped; got \"",
+                     s, "\""));
 }
 
 /// The statistics of one [T, D] action (or state) field, with the mode they are meant for.
@@ -85,14 +96,20 @@ struct required_tables {
 inline constexpr required_tables tables_for(norm_mode m) {
   switch (m) {
     case norm_mode::raw:
-    case norm_mode::dummy: return {};
-    case norm_mode::min_max: return {true, false, false, false};
+    case norm_mode::dummy:
+      return {};
+    case norm_mode::min_max:
+      return {true, false, false, false};
     case norm_mode::q01_q99:
     case norm_mode::tanh:
-    case norm_mode::q99_clamped: return {false, false, false, true};
-    case norm_mode::q01_q99_tail: return {false, true, false, true};
-    case norm_mode::z_score: return {false, true, true, false};
-    case norm_mode::z_score_tail: return {false, true, true, true};
+    case norm_mode::q99_clamped:
+      return {false, false, false, true};
+    case norm_mode::q01_q99_tail:
+      return {false, true, false, true};
+    case norm_mode::z_score:
+      return {false, true, true, false};
+    case norm_mode::z_score_tail:
+      return {false, true, true, true};
   }
   return {};
 }

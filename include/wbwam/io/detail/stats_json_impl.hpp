@@ -5,9 +5,8 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace wbwam {
 namespace detail {
@@ -46,19 +45,20 @@ inline index_t json_extent(const nlohmann::json& j, const char* what) {
 }
 
 /// Reads a [rows][dim] (step-wise) or [dim] (per-dim) array after checking every length.
-inline normalization_stats::table table_from_json(const nlohmann::json& j, const std::string& name, bool step_wise,
-                                                  index_t rows, index_t dim) {
+inline normalization_stats::table table_from_json(
+    const nlohmann::json& j, const std::string& name, bool step_wise, index_t rows, index_t dim) {
   const std::string where = "'stats." + name + "'";
   WBWAM_CHECK(j.is_array(), "stats file ", where, ": expected an array, got ", json_type_name(j));
   if (!step_wise) {
-    WBWAM_CHECK(static_cast<index_t>(j.size()) == dim, "stats file ", where, ": expected ", dim,
-                " values (shape [", dim, "]), got ", j.size());
+    WBWAM_CHECK(static_cast<index_t>(j.size()) == dim, "stats file ", where, ": expected ", dim, " values (shape [",
+                dim, "]), got ", j.size());
     normalization_stats::table t(1, dim);
-    for (index_t d = 0; d < dim; ++d) t(0, d) = json_number(j[static_cast<std::size_t>(d)], where + "[" + std::to_string(d) + "]");
+    for (index_t d = 0; d < dim; ++d)
+      t(0, d) = json_number(j[static_cast<std::size_t>(d)], where + "[" + std::to_string(d) + "]");
     return t;
   }
-  WBWAM_CHECK(static_cast<index_t>(j.size()) == rows, "stats file ", where, ": expected ", rows,
-              " rows (shape [", rows, ", ", dim, "]), got ", j.size());
+  WBWAM_CHECK(static_cast<index_t>(j.size()) == rows, "stats file ", where, ": expected ", rows, " rows (shape [", rows,
+              ", ", dim, "]), got ", j.size());
   for (index_t r = 0; r < rows; ++r) {
     const nlohmann::json& row = j[static_cast<std::size_t>(r)];
     WBWAM_CHECK(row.is_array() && static_cast<index_t>(row.size()) == dim, "stats file ", where, " row ", r,
@@ -149,8 +149,7 @@ inline void check_expectation(const normalization_stats& s, const stats_expectat
   if (e.horizon)
     WBWAM_CHECK(!s.step_wise() || s.horizon >= *e.horizon, "stats: expected a step-wise horizon of at least ",
                 *e.horizon, ", got ", s.horizon);
-  if (e.layout)
-    WBWAM_CHECK(s.layout == *e.layout, "stats: expected layout '", *e.layout, "', got '", s.layout, "'");
+  if (e.layout) WBWAM_CHECK(s.layout == *e.layout, "stats: expected layout '", *e.layout, "', got '", s.layout, "'");
 }
 
 inline std::string stats_to_json(const normalization_stats& s, int indent) {

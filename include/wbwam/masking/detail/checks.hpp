@@ -54,8 +54,11 @@ bool finite_fast(const Scalar& x) {
 /// entry of a, b, c is finite. No early exit, so the common (valid) case is a single streaming pass; the
 /// callers rerun the precise checks only to word the error.
 template <TensorBackend Backend>
-bool scan_inputs(typename Backend::const_view mask, bool check_mask, typename Backend::const_view a,
-                 typename Backend::const_view b, typename Backend::const_view c) {
+bool scan_inputs(typename Backend::const_view mask,
+                 bool check_mask,
+                 typename Backend::const_view a,
+                 typename Backend::const_view b,
+                 typename Backend::const_view c) {
   const shape3 s = Backend::shape(mask);
   unsigned ok = 1;  // unsigned, not bool: branch-free accumulation
   const unsigned any_mask = check_mask ? 0U : 1U;
@@ -95,9 +98,12 @@ void check_weights(std::span<const Scalar> w, index_t batch) {
 /// Shared checks of every loss: matching non-empty shapes, binary mask (optional), finite v̂ and u,
 /// one finite non-negative weight per sample.
 template <TensorBackend Backend>
-shape3 check_loss_inputs(typename Backend::const_view v_hat, typename Backend::const_view u,
-                         typename Backend::const_view mask, std::span<const typename Backend::scalar> w,
-                         typename Backend::view grad, bool check_mask_values) {
+shape3 check_loss_inputs(typename Backend::const_view v_hat,
+                         typename Backend::const_view u,
+                         typename Backend::const_view mask,
+                         std::span<const typename Backend::scalar> w,
+                         typename Backend::view grad,
+                         bool check_mask_values) {
   const shape3 s = Backend::shape(v_hat);
   WBWAM_CHECK(s.size() > 0, "action loss: expected a non-empty [B, T, D] prediction, got ", s);
   check_shape(Backend::shape(u), s, "action loss target u");
@@ -113,8 +119,11 @@ shape3 check_loss_inputs(typename Backend::const_view v_hat, typename Backend::c
 }
 
 template <TensorBackend Backend>
-void check_prepare_inputs(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
-                          typename Backend::const_view mask, bool check_mask_values) {
+void check_prepare_inputs(typename Backend::view y0,
+                          typename Backend::view y_sigma,
+                          typename Backend::view u,
+                          typename Backend::const_view mask,
+                          bool check_mask_values) {
   const shape3 s = Backend::shape(mask);
   check_shape(Backend::shape(typename Backend::const_view(y0)), s, "clean action y0");
   check_shape(Backend::shape(typename Backend::const_view(y_sigma)), s, "noisy action y_sigma");

@@ -16,8 +16,10 @@ namespace detail {
 
 /// Full-tensor weighted mean (reference and none): L = (1/(B·T·D)) Σ_b w_b Σ (v̂ − u)².
 template <TensorBackend Backend>
-typename Backend::scalar full_mean_loss(typename Backend::const_view v_hat, typename Backend::const_view u,
-                                        std::span<const typename Backend::scalar> w, typename Backend::view grad,
+typename Backend::scalar full_mean_loss(typename Backend::const_view v_hat,
+                                        typename Backend::const_view u,
+                                        std::span<const typename Backend::scalar> w,
+                                        typename Backend::view grad,
                                         const shape3& s) {
   using Scalar = typename Backend::scalar;
   const Scalar n = Scalar(static_cast<double>(s.size()));
@@ -38,7 +40,9 @@ typename Backend::scalar full_mean_loss(typename Backend::const_view v_hat, type
 
 // --- reference ----------------------------------------------------------------------------------------
 template <TensorBackend Backend>
-void reference_masking::prepare(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
+void reference_masking::prepare(typename Backend::view y0,
+                                typename Backend::view y_sigma,
+                                typename Backend::view u,
                                 typename Backend::const_view mask) const {
   detail::check_prepare_inputs<Backend>(y0, y_sigma, u, mask, true);
   Backend::multiply(y0, mask);
@@ -47,7 +51,8 @@ void reference_masking::prepare(typename Backend::view y0, typename Backend::vie
 }
 
 template <TensorBackend Backend>
-typename Backend::scalar reference_masking::loss(typename Backend::const_view v_hat, typename Backend::const_view u,
+typename Backend::scalar reference_masking::loss(typename Backend::const_view v_hat,
+                                                 typename Backend::const_view u,
                                                  typename Backend::const_view mask,
                                                  std::span<const typename Backend::scalar> w,
                                                  typename Backend::view grad) const {
@@ -57,8 +62,10 @@ typename Backend::scalar reference_masking::loss(typename Backend::const_view v_
 
 // --- masked mean --------------------------------------------------------------------------------------
 template <TensorBackend Backend>
-void masked_mean_masking::prepare(typename Backend::view y0, typename Backend::view y_sigma,
-                                  typename Backend::view u, typename Backend::const_view mask) const {
+void masked_mean_masking::prepare(typename Backend::view y0,
+                                  typename Backend::view y_sigma,
+                                  typename Backend::view u,
+                                  typename Backend::const_view mask) const {
   detail::check_prepare_inputs<Backend>(y0, y_sigma, u, mask, true);
   if (!zero_inputs) return;
   Backend::multiply(y0, mask);
@@ -67,7 +74,8 @@ void masked_mean_masking::prepare(typename Backend::view y0, typename Backend::v
 }
 
 template <TensorBackend Backend>
-typename Backend::scalar masked_mean_masking::loss(typename Backend::const_view v_hat, typename Backend::const_view u,
+typename Backend::scalar masked_mean_masking::loss(typename Backend::const_view v_hat,
+                                                   typename Backend::const_view u,
                                                    typename Backend::const_view mask,
                                                    std::span<const typename Backend::scalar> w,
                                                    typename Backend::view grad) const {
@@ -120,13 +128,16 @@ typename Backend::scalar masked_mean_masking::loss(typename Backend::const_view 
 
 // --- none ---------------------------------------------------------------------------------------------
 template <TensorBackend Backend>
-void no_masking::prepare(typename Backend::view y0, typename Backend::view y_sigma, typename Backend::view u,
+void no_masking::prepare(typename Backend::view y0,
+                         typename Backend::view y_sigma,
+                         typename Backend::view u,
                          typename Backend::const_view mask) const {
   detail::check_prepare_inputs<Backend>(y0, y_sigma, u, mask, false);
 }
 
 template <TensorBackend Backend>
-typename Backend::scalar no_masking::loss(typename Backend::const_view v_hat, typename Backend::const_view u,
+typename Backend::scalar no_masking::loss(typename Backend::const_view v_hat,
+                                          typename Backend::const_view u,
                                           typename Backend::const_view mask,
                                           std::span<const typename Backend::scalar> w,
                                           typename Backend::view grad) const {

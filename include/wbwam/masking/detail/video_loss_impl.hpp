@@ -7,9 +7,11 @@
 namespace wbwam {
 
 template <TensorBackend Backend>
-typename Backend::scalar video_loss(typename Backend::const_view v_hat, typename Backend::const_view u,
+typename Backend::scalar video_loss(typename Backend::const_view v_hat,
+                                    typename Backend::const_view u,
                                     std::span<const bool> has_video,
-                                    std::span<const typename Backend::scalar> w, typename Backend::view grad) {
+                                    std::span<const typename Backend::scalar> w,
+                                    typename Backend::view grad) {
   using Scalar = typename Backend::scalar;
   const shape3 s = Backend::shape(v_hat);
   WBWAM_CHECK(s.batch > 0 && s.horizon >= 2 && s.dim > 0,

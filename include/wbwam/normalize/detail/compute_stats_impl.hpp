@@ -41,13 +41,13 @@ inline void fill_stats_entry(normalization_stats& s, index_t r, index_t d, std::
 }
 
 template <TensorBackend Backend, bool Masked>
-normalization_stats compute_stats_impl(typename Backend::const_view data, typename Backend::const_view mask,
+normalization_stats compute_stats_impl(typename Backend::const_view data,
+                                       typename Backend::const_view mask,
                                        const stats_options& opt) {
   const shape3 sh = Backend::shape(data);
   if constexpr (Masked) check_shape(Backend::shape(mask), sh, "compute_stats mask");
   const index_t dim = opt.dim < 0 ? sh.dim : opt.dim;
-  WBWAM_CHECK(dim <= sh.dim, "compute_stats: expected a stats width of at most the data width ", sh.dim, ", got ",
-              dim);
+  WBWAM_CHECK(dim <= sh.dim, "compute_stats: expected a stats width of at most the data width ", sh.dim, ", got ", dim);
   WBWAM_CHECK(sh.batch > 0 && sh.horizon > 0 && dim > 0, "compute_stats: expected a non-empty [N, T, D] data set, got ",
               sh);
   if constexpr (Masked) {
@@ -55,8 +55,8 @@ normalization_stats compute_stats_impl(typename Backend::const_view data, typena
       for (index_t t = 0; t < sh.horizon; ++t)
         for (index_t d = 0; d < dim; ++d) {
           const double m = value_of(Backend::at(mask, b, t, d));
-          WBWAM_CHECK(m == 0.0 || m == 1.0, "compute_stats mask: expected 0 or 1, got ", m, " at [", b, ", ", t,
-                      ", ", d, "]");
+          WBWAM_CHECK(m == 0.0 || m == 1.0, "compute_stats mask: expected 0 or 1, got ", m, " at [", b, ", ", t, ", ",
+                      d, "]");
         }
   }
   normalization_stats s;
@@ -98,7 +98,8 @@ normalization_stats compute_stats_impl(typename Backend::const_view data, typena
 }  // namespace detail
 
 template <TensorBackend Backend>
-normalization_stats compute_stats(typename Backend::const_view data, typename Backend::const_view mask,
+normalization_stats compute_stats(typename Backend::const_view data,
+                                  typename Backend::const_view mask,
                                   const stats_options& options) {
   return detail::compute_stats_impl<Backend, true>(data, mask, options);
 }

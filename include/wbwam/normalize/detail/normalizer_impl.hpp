@@ -11,10 +11,10 @@ namespace wbwam {
 namespace detail {
 
 /// Constants of the reference (`SingleFieldLinearNormalizer`).
-inline constexpr double norm_std_reg = 1e-8;     // z-score denominator regularizer
-inline constexpr double norm_range_tol = 1e-4;   // range / std below this: degenerate dim
-inline constexpr double norm_tanh_eps = 1e-7;    // atanh domain guard
-inline constexpr double norm_tail_scale = 0.075; // c± = 0.075·(q99 − mean), 0.075·(mean − q01)
+inline constexpr double norm_std_reg = 1e-8;      // z-score denominator regularizer
+inline constexpr double norm_range_tol = 1e-4;    // range / std below this: degenerate dim
+inline constexpr double norm_tanh_eps = 1e-7;     // atanh domain guard
+inline constexpr double norm_tail_scale = 0.075;  // c± = 0.075·(q99 − mean), 0.075·(mean − q01)
 
 // Scalar shims: std:: for arithmetic types, the defining identity for AD types (Eigen's AutoDiffScalar
 // has log/exp/tanh but no log1p/expm1/atanh).
@@ -187,8 +187,8 @@ Scalar normalizer::unnormalize_value(const Scalar& y, index_t t, index_t d) cons
 inline void normalizer::check_chunk(index_t rows, index_t cols, const char* what) const {
   if (mode_ == norm_mode::raw || mode_ == norm_mode::dummy) return;
   WBWAM_CHECK(cols >= dim_, what, ": expected at least ", dim_, " columns (the stats width), got ", cols);
-  WBWAM_CHECK(horizon_ == 0 || rows <= horizon_, what, ": data horizon ", rows,
-              " exceeds the step-wise stats horizon ", horizon_, " (expected at most ", horizon_, " rows)");
+  WBWAM_CHECK(horizon_ == 0 || rows <= horizon_, what, ": data horizon ", rows, " exceeds the step-wise stats horizon ",
+              horizon_, " (expected at most ", horizon_, " rows)");
 }
 
 template <class Derived, bool Forward>
@@ -260,8 +260,8 @@ void normalizer::normalize_tensor(typename Backend::view x) const {
     for (index_t t = 0; t < s.horizon; ++t)
       for (index_t d = 0; d < s.dim; ++d) {
         auto& e = Backend::at(x, b, t, d);
-        WBWAM_CHECK(is_finite(e), "normalize_tensor: expected finite values, got ", value_of(e), " at [", b, ", ",
-                    t, ", ", d, "]");
+        WBWAM_CHECK(is_finite(e), "normalize_tensor: expected finite values, got ", value_of(e), " at [", b, ", ", t,
+                    ", ", d, "]");
         e = normalize_value(e, t, d);
       }
 }
@@ -274,8 +274,8 @@ void normalizer::unnormalize_tensor(typename Backend::view x) const {
     for (index_t t = 0; t < s.horizon; ++t)
       for (index_t d = 0; d < s.dim; ++d) {
         auto& e = Backend::at(x, b, t, d);
-        WBWAM_CHECK(is_finite(e), "unnormalize_tensor: expected finite values, got ", value_of(e), " at [", b, ", ",
-                    t, ", ", d, "]");
+        WBWAM_CHECK(is_finite(e), "unnormalize_tensor: expected finite values, got ", value_of(e), " at [", b, ", ", t,
+                    ", ", d, "]");
         e = unnormalize_value(e, t, d);
       }
 }

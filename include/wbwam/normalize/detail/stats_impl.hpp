@@ -7,8 +7,8 @@
 namespace wbwam {
 namespace detail {
 
-inline void check_table(const normalization_stats::table& t, const char* name, bool required, index_t rows,
-                        index_t dim) {
+inline void check_table(
+    const normalization_stats::table& t, const char* name, bool required, index_t rows, index_t dim) {
   if (t.size() == 0 && !required) return;
   WBWAM_CHECK(t.rows() == rows && t.cols() == dim, "normalization stats '", name, "': expected shape [", rows, ", ",
               dim, "], got [", t.rows(), ", ", t.cols(), "]");
@@ -18,8 +18,10 @@ inline void check_table(const normalization_stats::table& t, const char* name, b
                   ": expected a finite value, got ", t(r, d));
 }
 
-inline void check_ordered(const normalization_stats::table& lo, const normalization_stats::table& hi,
-                          const char* lo_name, const char* hi_name) {
+inline void check_ordered(const normalization_stats::table& lo,
+                          const normalization_stats::table& hi,
+                          const char* lo_name,
+                          const char* hi_name) {
   if (lo.size() == 0 || hi.size() == 0) return;
   for (index_t r = 0; r < lo.rows(); ++r)
     for (index_t d = 0; d < lo.cols(); ++d) {
@@ -37,8 +39,8 @@ inline void validate(const normalization_stats& s) {
   WBWAM_CHECK(s.horizon >= 0, "normalization stats horizon: expected >= 0 (0 = per-dim stats), got ", s.horizon);
   const required_tables need = tables_for(s.mode);
   const bool needs_any = need.min_max || need.mean || need.std || need.quantiles;
-  WBWAM_CHECK(s.dim > 0 || !needs_any, "normalization stats dim: expected > 0 for mode '", to_string(s.mode),
-              "', got ", s.dim);
+  WBWAM_CHECK(s.dim > 0 || !needs_any, "normalization stats dim: expected > 0 for mode '", to_string(s.mode), "', got ",
+              s.dim);
   WBWAM_CHECK(s.dim >= 0, "normalization stats dim: expected >= 0, got ", s.dim);
   const index_t rows = s.rows();
   detail::check_table(s.min, "min", need.min_max, rows, s.dim);
@@ -52,8 +54,8 @@ inline void validate(const normalization_stats& s) {
   if (s.std.size() != 0)
     for (index_t r = 0; r < s.std.rows(); ++r)
       for (index_t d = 0; d < s.std.cols(); ++d)
-        WBWAM_CHECK(s.std(r, d) >= 0.0, "normalization stats 'std' at row ", r, ", dim ", d,
-                    ": expected >= 0, got ", s.std(r, d));
+        WBWAM_CHECK(s.std(r, d) >= 0.0, "normalization stats 'std' at row ", r, ", dim ", d, ": expected >= 0, got ",
+                    s.std(r, d));
 }
 
 }  // namespace wbwam
