@@ -243,6 +243,22 @@ TEST(integrate_lockstep, separable_field_equals_two_separate_integrations) {
   EXPECT_EQ(xa.data, ya.data);
 }
 
+TEST(integrate, works_in_place_on_an_external_float_buffer) {
+  // An inference runtime's output buffer, mapped without a copy; v = -x makes Euler a product of (1 - h_k).
+  using F = wbwam::eigen_backend<float>;
+  const shape3 s{1, 32, 96};
+  std::vector<float> buffer(std::size_t(s.size()));
+  for (std::size_t i = 0; i < buffer.size(); ++i) buffer[i] = float(i % 7) - 3.0f;
+  const std::vector<float> start = buffer;
+  wbwam::ode_workspace<F> ws(s);
+  const wbwam::shifted_schedule schedule(20);
+  wbwam::integrate([](F::const_view x, double, F::view v) { v.as_matrix() = -x.as_matrix(); }, schedule, wbwam::euler{},
+                   ws, F::map(buffer.data(), s));
+  double factor = 1.0;
+  for (std::size_t k = 0; k < 20; ++k) factor *= 1.0 - (schedule.sigma(k + 1) - schedule.sigma(k));  // x += h (-x)
+  for (std::size_t i = 0; i < buffer.size(); ++i) EXPECT_NEAR(buffer[i], factor * start[i], 1e-5 * factor * 3.0);
+}
+
 /// A user schedule that can break the contract, to test the checks.
 struct list_schedule {
   using convention = wbwam::noise_at_one;
