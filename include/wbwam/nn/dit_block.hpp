@@ -33,11 +33,13 @@ class dit_block {
   using scalar = Scalar;
   struct workspace {
     typename layer_norm<Scalar>::workspace n1, n2, n3;
-    typename self_attention<Scalar>::workspace sa;
+    typename qkv_projection<Scalar>::workspace qkv;
+    typename sdpa<Scalar>::workspace att;
+    typename linear<Scalar>::workspace lo;
     typename cross_attention<Scalar>::workspace ca;
     typename feed_forward<Scalar>::workspace ff;
-    matrix<Scalar> m, dm, h1, u1, a, x1, h3, c, x2, h2, u2, f;
-    matrix<Scalar> g, du, dh, dx1, dx2, dc;
+    matrix<Scalar> m, dm, h1, u1, q, k, v, a, ao, x1, h3, c, x2, h2, u2, f;
+    matrix<Scalar> g, du, dh, dx1, dx2, dc, da, dao, dq, dk, dv;
   };
 
   dit_block() = default;
@@ -47,7 +49,9 @@ class dit_block {
         mod_(reg, name + ".modulation", cfg.dim),
         norm1_(reg, name + ".norm1", cfg.dim, false, cfg.eps),
         norm2_(reg, name + ".norm2", cfg.dim, false, cfg.eps),
-        attn_(reg, name + ".self_attn", cfg.dim, cfg.heads, cfg.head_dim, cfg.eps),
+        qkv_(reg, name + ".self_attn", cfg.dim, cfg.heads, cfg.head_dim, cfg.eps),
+        core_(cfg.heads, cfg.head_dim),
+        o_(reg, name + ".self_attn.o", cfg.heads * cfg.head_dim, cfg.dim),
         ffn_(reg, name + ".ffn", cfg.dim, cfg.ffn_dim, cfg.dim),
         has_cross_(cross_attention) {
     if (has_cross_) {
@@ -59,13 +63,16 @@ class dit_block {
 
   const dit_block_config& config() const { return cfg_; }
   index_t dim() const { return cfg_.dim; }
+  index_t inner_dim() const { return cfg_.heads * cfg_.head_dim; }
   bool has_cross_attention() const { return has_cross_; }
   const adaln_modulation<Scalar>& modulation() const { return mod_; }
+  const sdpa<Scalar>& core() const { return core_; }
 
   template <std::uniform_random_bit_generator G>
   void init_default(G& g) const {
     mod_.init_default(g);
-    attn_.init_default(g);
+    qkv_.init_default(g);
+    o_.init_default(g);
     if (has_cross_) cross_.init_default(g);
     ffn_.init_default(g);
   }
@@ -74,18 +81,52 @@ class dit_block {
   /// (or nullptr), mask [S, S] (or nullptr), context [L, context_dim] → y [S, D].
   void forward(workspace& ws, cref<Scalar> x, cref<Scalar> e0, const time_index& tt, const rope_table<Scalar>* rope,
                const mask_matrix* mask, cref<Scalar> context, mref<Scalar> y) const {
+    const index_t s = x.rows();
+    for (auto* b : {&ws.q, &ws.k, &ws.v, &ws.a}) detail::ensure_shape(*b, s, inner_dim());
+    attention_inputs(ws, x, e0, tt, rope, ws.q, ws.k, ws.v);
+    core_.forward(ws.att, ws.q, ws.k, ws.v, mask, ws.a);
+    finish(ws, x, ws.a, tt, context, y);
+  }
+
+  /// dy [S, D] → dx [S, D] (overwritten); de0 [N, 6D] += ∂L/∂e0; dcontext [L, context_dim] +=
+  /// ∂L/∂context (empty: skipped); parameter gradients accumulate.
+  void backward(workspace& ws, const time_index& tt, const rope_table<Scalar>* rope, cref<Scalar> dy,
+                mref<Scalar> dx, mref<Scalar> de0, mref<Scalar> dcontext) const {
+    const index_t s = ws.x1.rows();
+    for (auto* b : {&ws.da, &ws.dq, &ws.dk, &ws.dv}) detail::ensure_shape(*b, s, inner_dim());
+    finish_backward(ws, tt, dy, dx, ws.da, dcontext);
+    core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
+    attention_inputs_backward(ws, tt, rope, ws.dq, ws.dk, ws.dv, dx, de0);
+  }
+
+  // --- the two halves around the attention core (the Mixture-of-Transformers joins two experts'
+  // --- attention inputs in one sdpa and then finishes each expert with its own half) ----------
+
+  /// m = base + e0; q, k, v [S, H·d_h] of LN₁(x) ⊙ (1 + m₁) + m₀.
+  void attention_inputs(workspace& ws, cref<Scalar> x, cref<Scalar> e0, const time_index& tt,
+                        const rope_table<Scalar>* rope, mref<Scalar> q, mref<Scalar> k, mref<Scalar> v) const {
     const index_t s = x.rows(), d = cfg_.dim;
     detail::check_cols(x, d, "dit_block x");
-    detail::check_shape(y, s, d, "dit_block y");
-    for (auto* b : {&ws.h1, &ws.u1, &ws.a, &ws.x1, &ws.h3, &ws.c, &ws.x2, &ws.h2, &ws.u2, &ws.f})
-      detail::ensure_shape(*b, s, d);
+    detail::ensure_shape(ws.h1, s, d);
+    detail::ensure_shape(ws.u1, s, d);
     detail::ensure_shape(ws.m, e0.rows(), 6 * d);
     mod_.forward(e0, ws.m);
     norm1_.forward(ws.n1, x, ws.h1);
     modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.u1);
-    attn_.forward(ws.sa, ws.u1, rope, mask, ws.a);
+    qkv_.forward(ws.qkv, ws.u1, rope, q, k, v);
+  }
+
+  /// Given the attention output a [S, H·d_h] of this expert's queries (before the output projection):
+  /// x₁ = x + m₂ ⊙ O(a), the cross-attention and the modulated FFN → y [S, D].
+  void finish(workspace& ws, cref<Scalar> x, cref<Scalar> a, const time_index& tt, cref<Scalar> context,
+              mref<Scalar> y) const {
+    const index_t s = x.rows(), d = cfg_.dim;
+    detail::check_shape(y, s, d, "dit_block y");
+    detail::check_shape(a, s, inner_dim(), "dit_block attention output");
+    for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.x2, &ws.h2, &ws.u2, &ws.f}) detail::ensure_shape(*b, s, d);
+    o_.forward(ws.lo, a, ws.ao);
     ws.x1 = x;
-    gated_residual<Scalar>(ws.a, ws.m, 2, tt, ws.x1);
+    gated_residual<Scalar>(ws.ao, ws.m, 2, tt, ws.x1);
     ws.x2 = ws.x1;
     if (has_cross_) {
       norm3_.forward(ws.n3, ws.x1, ws.h3);
@@ -99,14 +140,14 @@ class dit_block {
     gated_residual<Scalar>(ws.f, ws.m, 5, tt, y);
   }
 
-  /// dy [S, D] → dx [S, D] (overwritten); de0 [N, 6D] += ∂L/∂e0; dcontext [L, context_dim] +=
-  /// ∂L/∂context (empty: skipped); parameter gradients accumulate.
-  void backward(workspace& ws, const time_index& tt, const rope_table<Scalar>* rope, cref<Scalar> dy,
-                mref<Scalar> dx, mref<Scalar> de0, mref<Scalar> dcontext) const {
+  /// Backward of `finish`: dy → dx_residual = ∂L/∂x along the residual path (overwritten),
+  /// da = ∂L/∂a (overwritten), dcontext += ∂L/∂context. Starts this block's ∂m accumulation.
+  void finish_backward(workspace& ws, const time_index& tt, cref<Scalar> dy, mref<Scalar> dx_residual,
+                       mref<Scalar> da, mref<Scalar> dcontext) const {
     const index_t s = ws.x1.rows(), d = cfg_.dim;
     detail::check_shape(dy, s, d, "dit_block backward dy");
-    detail::check_shape(dx, s, d, "dit_block backward dx");
-    for (auto* b : {&ws.g, &ws.du, &ws.dh, &ws.dx1, &ws.dx2}) detail::ensure_shape(*b, s, d);
+    detail::check_shape(dx_residual, s, d, "dit_block backward dx");
+    for (auto* b : {&ws.g, &ws.du, &ws.dh, &ws.dx1, &ws.dx2, &ws.dao}) detail::ensure_shape(*b, s, d);
     detail::ensure_shape(ws.dm, ws.m.rows(), ws.m.cols());
     ws.dm.setZero();
     // y = x₂ + m₅ ⊙ f
@@ -125,12 +166,20 @@ class dit_block {
       norm3_.backward(ws.n3, ws.dh, ws.g);
       ws.dx1 += ws.g;
     }
-    // x₁ = x + m₂ ⊙ a
-    gated_residual_backward<Scalar>(ws.a, ws.m, 2, tt, ws.dx1, ws.g, ws.dm);
-    attn_.backward(ws.sa, rope, ws.g, ws.du);
+    // x₁ = x + m₂ ⊙ O(a)
+    gated_residual_backward<Scalar>(ws.ao, ws.m, 2, tt, ws.dx1, ws.dao, ws.dm);
+    o_.backward(ws.lo, ws.dao, da);
+    dx_residual = ws.dx1;
+  }
+
+  /// Backward of `attention_inputs`: dq, dk, dv → dx += ∂L/∂x, de0 += ∂L/∂e0 (ends the ∂m accumulation).
+  void attention_inputs_backward(workspace& ws, const time_index& tt, const rope_table<Scalar>* rope,
+                                 cref<Scalar> dq, cref<Scalar> dk, cref<Scalar> dv, mref<Scalar> dx,
+                                 mref<Scalar> de0) const {
+    qkv_.backward(ws.qkv, rope, dq, dk, dv, ws.du);
     modulate_backward<Scalar>(ws.h1, ws.m, 0, tt, ws.du, ws.dh, ws.dm);
-    norm1_.backward(ws.n1, ws.dh, dx);
-    dx += ws.dx1;
+    norm1_.backward(ws.n1, ws.dh, ws.g);
+    dx += ws.g;
     mod_.backward(ws.dm, de0);
   }
 
@@ -138,7 +187,9 @@ class dit_block {
   dit_block_config cfg_;
   adaln_modulation<Scalar> mod_;
   layer_norm<Scalar> norm1_, norm2_, norm3_;
-  self_attention<Scalar> attn_;
+  qkv_projection<Scalar> qkv_;
+  sdpa<Scalar> core_;
+  linear<Scalar> o_;
   nn::cross_attention<Scalar> cross_;
   feed_forward<Scalar> ffn_;
   bool has_cross_ = true;
