@@ -53,7 +53,7 @@ if(TARGET wbwam::urdf AND TARGET wbwam_urdf2hpp)
   endif()
 endif()
 
-if(TARGET wbwam_cli AND TARGET wbwam::json AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cpp)  # DEVGUARD
+if(TARGET wbwam_cli AND TARGET wbwam::json)
   wbwam_add_test(test_kinematics_cli SOURCES cli_test.cpp LIBS wbwam::json)
   add_dependencies(test_kinematics_cli wbwam_cli)
   target_compile_definitions(test_kinematics_cli PRIVATE WBWAM_CLI_PATH="$<TARGET_FILE:wbwam_cli>")

@@ -22,11 +22,11 @@ struct simd {
   static constexpr std::size_t width = W;
   static constexpr std::size_t chunks = W / 2;
 
-  detail::f64x2 v[chunks];
+  detail::f64x2 v[chunks]{};  ///< zero unless set (keeps -Wmaybe-uninitialized quiet in users' code)
 
   simd() = default;
   /// Every lane = x.
-  explicit simd(double x) : v{} {
+  explicit simd(double x) {
     for (std::size_t k = 0; k < chunks; ++k) v[k] = detail::splat2(x);
   }
   double operator[](std::size_t i) const { return v[i / 2][i % 2]; }
@@ -88,7 +88,7 @@ struct Eigen::NumTraits<wbwam::simd<W>> : Eigen::GenericNumTraits<double> {
   static constexpr int IsComplex = 0;
   static constexpr int IsInteger = 0;
   static constexpr int IsSigned = 1;
-  static constexpr int RequireInitialization = 0;
+  static constexpr int RequireInitialization = 1;
   static constexpr int ReadCost = 1;
   static constexpr int AddCost = 1;
   static constexpr int MulCost = 1;
