@@ -155,6 +155,9 @@ TEST(UrdfReject, MalformedXml) {
   expect_rejected(std::string("<robot name=\"t\"><link name=\"a\"/>\0</robot>", 37), {"NUL"});
   expect_rejected("<robot name=\"t\"><link name=\"a&foo;\"/></robot>", {"entity"});
   expect_rejected("<robot name=\"t\"><link/></robot>", {"without a name"});
+  std::string many = "<robot name=\"t\"><link name=\"a\"";
+  for (int k = 0; k < 100; ++k) many += " a" + std::to_string(k) + "=\"1\"";
+  expect_rejected(many + "/></robot>", {"more than 64 attributes"});
   // Comments, CDATA, declarations and entities that are fine.
   const auto d = wbwam::parse_urdf(
       "\xEF\xBB\xBF<?xml version=\"1.0\" encoding=\"utf-8\"?>\r\n<!-- <joint name=\"ghost\" type=\"fixed\"/> -->\r\n"

@@ -8,7 +8,8 @@
 //     "mode": "q01/q99",            // a norm_mode name (see normalize/stats.hpp)
 //     "layout": "g1_wuji",          // layout name, may be ""
 //     "shape": [32, 72],            // [T, D] step-wise, or [D] per-dim
-//     "stats": { "q01": [[...] x T], "q99": ..., "min", "max", "mean", "std" }   // [T][D] or [D]
+//     "stats": { "q01": [[...] x T], "q99": ..., "min", "max", "mean", "std",     // [T][D] or [D]
+//                "q001", "q999", "q0001", "q9999", "q00001", "q99999" }
 //   }
 // Only the tables present are written; the ones the mode needs must be there. Unknown keys, missing keys,
 // wrong types, wrong array lengths, non-finite numbers, q01 > q99, min > max, std < 0 and malformed JSON

@@ -111,28 +111,20 @@ inline normalization_stats parse_stats(const nlohmann::json& j) {
   WBWAM_CHECK(stats.is_object(), "stats file 'stats': expected an object, got ", json_type_name(stats));
   for (auto it = stats.begin(); it != stats.end(); ++it) {
     const std::string& k = it.key();
-    normalization_stats::table* target = k == "min"    ? &s.min
-                                         : k == "max"  ? &s.max
-                                         : k == "mean" ? &s.mean
-                                         : k == "std"  ? &s.std
-                                         : k == "q01"  ? &s.q01
-                                         : k == "q99"  ? &s.q99
-                                                       : nullptr;
-    WBWAM_CHECK(target != nullptr, "stats file 'stats': expected keys min, max, mean, std, q01, q99; got unknown key '",
+    normalization_stats::table* target = nullptr;
+    for_each_table(s, [&](const char* name, normalization_stats::table& t, bool) {
+      if (k == name) target = &t;
+    });
+    WBWAM_CHECK(target != nullptr,
+                "stats file 'stats': expected keys among min, max, mean, std, q01, q99, q001, q999, q0001, q9999, "
+                "q00001, q99999; got unknown key '",
                 k, "'");
     *target = table_from_json(it.value(), k, step_wise, s.rows(), s.dim);
   }
-  const required_tables need = tables_for(s.mode);
-  auto require = [&](bool needed, const normalization_stats::table& t, const char* name) {
-    WBWAM_CHECK(!needed || t.size() != 0, "stats file: mode '", to_string(s.mode), "' needs 'stats.", name,
+  for_each_table(s, [&](const char* name, const normalization_stats::table& t, bool required) {
+    WBWAM_CHECK(!required || t.size() != 0, "stats file: mode '", to_string(s.mode), "' needs 'stats.", name,
                 "', got none");
-  };
-  require(need.min_max, s.min, "min");
-  require(need.min_max, s.max, "max");
-  require(need.mean, s.mean, "mean");
-  require(need.std, s.std, "std");
-  require(need.quantiles, s.q01, "q01");
-  require(need.quantiles, s.q99, "q99");
+  });
   validate(s);
   return s;
 }
@@ -161,15 +153,9 @@ inline std::string stats_to_json(const normalization_stats& s, int indent) {
   j["layout"] = s.layout;
   j["shape"] = s.step_wise() ? nlohmann::json::array({s.horizon, s.dim}) : nlohmann::json::array({s.dim});
   nlohmann::json st = nlohmann::json::object();
-  auto put = [&](const char* name, const normalization_stats::table& t) {
+  for_each_table(s, [&](const char* name, const normalization_stats::table& t, bool) {
     if (t.size() != 0) st[name] = detail::table_to_json(t, s.step_wise());
-  };
-  put("min", s.min);
-  put("max", s.max);
-  put("mean", s.mean);
-  put("std", s.std);
-  put("q01", s.q01);
-  put("q99", s.q99);
+  });
   j["stats"] = std::move(st);
   return j.dump(indent);
 }

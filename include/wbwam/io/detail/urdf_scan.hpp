@@ -163,6 +163,8 @@ class urdf_scanner {
       if (s_[i_] == '>' || starts("/>")) break;
       if (i_ == before) fail("no whitespace between attributes");
       const std::string_view attribute = read_name();
+      // URDF tags carry a handful of attributes; the cap keeps the duplicate check linear.
+      if (seen.size() >= max_attributes) fail("more than 64 attributes in one tag");
       for (std::string_view a : seen)
         if (a == attribute) fail("the attribute '" + std::string(attribute) + "' twice in one tag");
       seen.push_back(attribute);
@@ -210,6 +212,7 @@ class urdf_scanner {
     stack_.pop_back();
   }
 
+  static constexpr std::size_t max_attributes = 64;
   std::string_view s_;
   urdf_limits limits_;
   std::size_t i_ = 0;
