@@ -27,8 +27,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     n.unnormalize(chunk);
   }
   const wbwam::normalization_stats back = wbwam::stats_from_json(wbwam::stats_to_json(s));
-  if (back.mode != s.mode || back.dim != s.dim || back.horizon != s.horizon || back.q01 != s.q01 || back.q99 != s.q99 ||
-      back.mean != s.mean || back.std != s.std || back.min != s.min || back.max != s.max)
-    std::abort();  // the writer and the reader disagree
+  bool same = back.mode == s.mode && back.dim == s.dim && back.horizon == s.horizon && back.layout == s.layout;
+  wbwam::for_each_table(s, [&](const char* name, const wbwam::normalization_stats::table& t, bool) {
+    wbwam::for_each_table(back, [&](const char* other, const wbwam::normalization_stats::table& u, bool) {
+      if (std::string_view(name) == other)
+        same = same && t.rows() == u.rows() && t.cols() == u.cols() && (t.size() == 0 || t == u);
+    });
+  });
+  if (!same) std::abort();  // the writer and the reader disagree
   return 0;
 }

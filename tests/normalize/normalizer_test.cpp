@@ -20,7 +20,8 @@ using chunk_t = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Row
 
 constexpr norm_mode all_modes[] = {norm_mode::raw,          norm_mode::dummy,        norm_mode::min_max,
                                    norm_mode::q01_q99,      norm_mode::q01_q99_tail, norm_mode::z_score,
-                                   norm_mode::z_score_tail, norm_mode::tanh,         norm_mode::q99_clamped};
+                                   norm_mode::z_score_tail, norm_mode::tanh,         norm_mode::q99_clamped,
+                                   norm_mode::q001_q999,    norm_mode::q0001_q9999,  norm_mode::q00001_q99999};
 
 // --- an independent oracle: the reference formulas, written out per element ------------------------
 double tail_oracle(double x, double lo, double hi, double mu) {
@@ -60,6 +61,12 @@ double oracle(norm_mode m, double x, const normalization_stats& s, index_t r, in
       const double y = affine(x, s.q01(r, d), s.q99(r, d));
       return y > 1.0 ? 1.0 : (y < -1.0 ? -1.0 : y);
     }
+    case norm_mode::q001_q999:
+      return clamp5(affine(x, s.q001(r, d), s.q999(r, d)));
+    case norm_mode::q0001_q9999:
+      return clamp5(affine(x, s.q0001(r, d), s.q9999(r, d)));
+    case norm_mode::q00001_q99999:
+      return clamp5(affine(x, s.q00001(r, d), s.q99999(r, d)));
   }
   return NAN;
 }
@@ -211,7 +218,7 @@ TEST(Normalizer, StepWiseUsesRowTAndSlicesShorterHorizons) {
   normalization_stats per = test::random_stats(norm_mode::q01_q99, 0, 4, g);
   normalization_stats rep = per;
   rep.horizon = 8;
-  for (table* t : {&rep.min, &rep.max, &rep.mean, &rep.std, &rep.q01, &rep.q99}) *t = t->row(0).replicate(8, 1).eval();
+  for_each_table(rep, [](const char*, table& t, bool) { t = t.row(0).replicate(8, 1).eval(); });
   chunk_t a = random_chunk(8, 4, g), b = a;
   normalizer(per).normalize(a);
   normalizer(rep).normalize(b);

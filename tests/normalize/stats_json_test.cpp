@@ -25,6 +25,12 @@ void expect_same(const normalization_stats& a, const normalization_stats& b) {
   EXPECT_EQ(a.std, b.std);
   EXPECT_EQ(a.q01, b.q01);
   EXPECT_EQ(a.q99, b.q99);
+  EXPECT_EQ(a.q001, b.q001);
+  EXPECT_EQ(a.q999, b.q999);
+  EXPECT_EQ(a.q0001, b.q0001);
+  EXPECT_EQ(a.q9999, b.q9999);
+  EXPECT_EQ(a.q00001, b.q00001);
+  EXPECT_EQ(a.q99999, b.q99999);
 }
 
 TEST(StatsJson, RoundTripIsBitExactForStepWiseAndPerDim) {
@@ -129,6 +135,8 @@ TEST(StatsJson, RejectsEveryMalformedFile) {
       {file("q01/q99", "[2]", R"({"q01": [0, 1], "q99": [1, 2]})", R"(, "extra": 1)"), "unknown key 'extra'"},
       {file("q01/q99", "[2]", R"({"q01": [0, 1], "q99": [1, 2], "q50": [0, 0]})"), "unknown key 'q50'"},
       {file("q01/q99", "[2]", R"({"q01": [0, 1]})"), "needs 'stats.q99'"},
+      {file("q001/q999", "[2]", R"({"q01": [0, 1], "q99": [1, 2]})"), "needs 'stats.q001'"},
+      {file("q0001/q9999", "[1]", R"({"q0001": [3], "q9999": [2]})"), "q0001 <= q9999"},
       {file("q01/q99", "[2]", R"({"q01": [0, 1], "q99": [1, 2, 3]})"), "expected 2 values"},
       {file("q01/q99", "[2, 1]", R"({"q01": [[0], [1]], "q99": [[1]]})"), "expected 2 rows"},
       {file("q01/q99", "[2, 1]", R"({"q01": [[0], [1, 2]], "q99": [[1], [2]]})"), "row 1"},

@@ -82,6 +82,12 @@ void expect_stats_of(const normalization_stats& s, index_t r, index_t d, const s
   EXPECT_EQ(s.max(r, d), *std::max_element(v.begin(), v.end()));
   EXPECT_NEAR(s.q01(r, d), numpy_linear_quantile(v, 0.01), 1e-12);
   EXPECT_NEAR(s.q99(r, d), numpy_linear_quantile(v, 0.99), 1e-12);
+  EXPECT_NEAR(s.q001(r, d), numpy_linear_quantile(v, 0.001), 1e-12);
+  EXPECT_NEAR(s.q999(r, d), numpy_linear_quantile(v, 0.999), 1e-12);
+  EXPECT_NEAR(s.q0001(r, d), numpy_linear_quantile(v, 0.0001), 1e-12);
+  EXPECT_NEAR(s.q9999(r, d), numpy_linear_quantile(v, 0.9999), 1e-12);
+  EXPECT_NEAR(s.q00001(r, d), numpy_linear_quantile(v, 0.00001), 1e-12);
+  EXPECT_NEAR(s.q99999(r, d), numpy_linear_quantile(v, 0.99999), 1e-12);
 }
 
 TEST(ComputeStats, StepWiseMaskAwareMatchesAnIndependentComputation) {
@@ -191,6 +197,8 @@ TEST(Validate, RejectsEveryMalformedStat) {
   expect_reject([](auto& s) { s.q01(1, 2) = NAN; }, "finite");
   expect_reject([](auto& s) { s.mean(0, 0) = INFINITY; }, "finite");
   expect_reject([](auto& s) { s.q01(3, 4) = s.q99(3, 4) + 0.1; }, "q01 <= q99");
+  expect_reject([](auto& s) { s.q0001(2, 4) = s.q9999(2, 4) + 0.1; }, "q0001 <= q9999");
+  expect_reject([](auto& s) { s.q99999.resize(4, 2); }, "'q99999': expected shape [4, 6]");
   expect_reject([](auto& s) { s.min(2, 1) = s.max(2, 1) + 1.0; }, "min <= max");
   expect_reject([](auto& s) { s.std(1, 1) = -0.5; }, ">= 0");
   expect_reject(

@@ -25,7 +25,8 @@ inline double quantile_linear(std::span<const double> sorted, double q);
 /// Statistics of `data` ([N, T, W]: N windows of T chunk indices) over the entries where `mask` is 1.
 /// Masked entries (mask 0) never enter a quantile, a min/max or a mean. Step-wise stats pool the N
 /// windows per (t, d); per-dim stats pool all N·T rows per d. Every table is filled (min, max, mean,
-/// population std (ddof 0), q01, q99 with `quantile_linear`), whatever the mode.
+/// population std (ddof 0), and with `quantile_linear` q01/q99, q001/q999, q0001/q9999, q00001/q99999),
+/// whatever the mode.
 /// Errors: mask shape ≠ data shape, mask entries other than 0/1, non-finite valid data, dim > W, and a
 /// (t, d) or d without a single valid entry (the error names it: stats there would be invented).
 template <TensorBackend Backend>

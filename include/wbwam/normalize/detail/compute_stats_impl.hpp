@@ -38,6 +38,12 @@ inline void fill_stats_entry(normalization_stats& s, index_t r, index_t d, std::
   s.std(r, d) = std::sqrt(ss / n);
   s.q01(r, d) = quantile_linear(v, 0.01);
   s.q99(r, d) = quantile_linear(v, 0.99);
+  s.q001(r, d) = quantile_linear(v, 0.001);
+  s.q999(r, d) = quantile_linear(v, 0.999);
+  s.q0001(r, d) = quantile_linear(v, 0.0001);
+  s.q9999(r, d) = quantile_linear(v, 0.9999);
+  s.q00001(r, d) = quantile_linear(v, 0.00001);
+  s.q99999(r, d) = quantile_linear(v, 0.99999);
 }
 
 template <TensorBackend Backend, bool Masked>
@@ -65,7 +71,7 @@ normalization_stats compute_stats_impl(typename Backend::const_view data,
   s.horizon = opt.step_wise ? sh.horizon : 0;
   s.dim = dim;
   const index_t rows = s.rows();
-  for (auto* tab : {&s.min, &s.max, &s.mean, &s.std, &s.q01, &s.q99}) tab->setZero(rows, dim);
+  for_each_table(s, [&](const char*, normalization_stats::table& t, bool) { t.setZero(rows, dim); });
 
   std::vector<double> values;
   values.reserve(static_cast<std::size_t>(opt.step_wise ? sh.batch : sh.batch * sh.horizon));

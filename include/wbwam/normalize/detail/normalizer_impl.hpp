@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <type_traits>
+#include <utility>
 
 namespace wbwam {
 namespace detail {
@@ -61,6 +62,23 @@ Scalar clamp_s(const Scalar& y, double bound) {
   return y;
 }
 
+/// The (lo, hi) tables an affine mode maps to [−1, 1].
+inline std::pair<const normalization_stats::table*, const normalization_stats::table*> affine_tables(
+    const normalization_stats& s) {
+  switch (s.mode) {
+    case norm_mode::min_max:
+      return {&s.min, &s.max};
+    case norm_mode::q001_q999:
+      return {&s.q001, &s.q999};
+    case norm_mode::q0001_q9999:
+      return {&s.q0001, &s.q9999};
+    case norm_mode::q00001_q99999:
+      return {&s.q00001, &s.q99999};
+    default:
+      return {&s.q01, &s.q99};
+  }
+}
+
 }  // namespace detail
 
 inline normalizer::normalizer(const normalization_stats& s) {
@@ -92,8 +110,9 @@ inline normalizer::normalizer(const normalization_stats& s) {
           offset_(r, d) = -mu / (sd + detail::norm_std_reg);
         }
       } else {
-        const double lo = mode_ == norm_mode::min_max ? s.min(r, d) : s.q01(r, d);
-        const double hi = mode_ == norm_mode::min_max ? s.max(r, d) : s.q99(r, d);
+        const auto [lo_table, hi_table] = detail::affine_tables(s);
+        const double lo = (*lo_table)(r, d);
+        const double hi = (*hi_table)(r, d);
         const double range = hi - lo;
         if (range < detail::norm_range_tol) {  // near-constant: y = x − lo (0 at the constant)
           scale_(r, d) = 1.0;

@@ -38,19 +38,20 @@ inline void check_ordered(const normalization_stats::table& lo,
 inline void validate(const normalization_stats& s) {
   WBWAM_CHECK(s.horizon >= 0, "normalization stats horizon: expected >= 0 (0 = per-dim stats), got ", s.horizon);
   const required_tables need = tables_for(s.mode);
-  const bool needs_any = need.min_max || need.mean || need.std || need.quantiles;
+  const bool needs_any =
+      need.min_max || need.mean || need.std || need.q01_q99 || need.q001_q999 || need.q0001_q9999 || need.q00001_q99999;
   WBWAM_CHECK(s.dim > 0 || !needs_any, "normalization stats dim: expected > 0 for mode '", to_string(s.mode), "', got ",
               s.dim);
   WBWAM_CHECK(s.dim >= 0, "normalization stats dim: expected >= 0, got ", s.dim);
   const index_t rows = s.rows();
-  detail::check_table(s.min, "min", need.min_max, rows, s.dim);
-  detail::check_table(s.max, "max", need.min_max, rows, s.dim);
-  detail::check_table(s.mean, "mean", need.mean, rows, s.dim);
-  detail::check_table(s.std, "std", need.std, rows, s.dim);
-  detail::check_table(s.q01, "q01", need.quantiles, rows, s.dim);
-  detail::check_table(s.q99, "q99", need.quantiles, rows, s.dim);
+  for_each_table(s, [&](const char* name, const normalization_stats::table& t, bool required) {
+    detail::check_table(t, name, required, rows, s.dim);
+  });
   detail::check_ordered(s.min, s.max, "min", "max");
   detail::check_ordered(s.q01, s.q99, "q01", "q99");
+  detail::check_ordered(s.q001, s.q999, "q001", "q999");
+  detail::check_ordered(s.q0001, s.q9999, "q0001", "q9999");
+  detail::check_ordered(s.q00001, s.q99999, "q00001", "q99999");
   if (s.std.size() != 0)
     for (index_t r = 0; r < s.std.rows(); ++r)
       for (index_t d = 0; d < s.std.cols(); ++d)
