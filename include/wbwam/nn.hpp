@@ -12,6 +12,7 @@
 #include "wbwam/nn/module.hpp"
 #include "wbwam/nn/norm.hpp"
 #include "wbwam/nn/optim.hpp"
+#include "wbwam/nn/output_head.hpp"
 #include "wbwam/nn/parameters.hpp"
 #include "wbwam/nn/rope.hpp"
 #include "wbwam/nn/tensor.hpp"

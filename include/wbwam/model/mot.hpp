@@ -1,0 +1,362 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The WB-WAM network: a Mixture-of-Transformers of a video expert and a narrower action expert,
+// joined by one attention per layer over [video; action] tokens (Fast-WAM `mot.py`), with forward,
+// backward, and the cached action-only fast path.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "wbwam/model/masks.hpp"
+#include "wbwam/nn/dit_block.hpp"
+#include "wbwam/nn/output_head.hpp"
+#include "wbwam/nn/time_embedding.hpp"
+
+namespace wbwam::model {
+
+using nn::cref;
+using nn::matrix;
+using nn::mref;
+
+/// Sizes of the MoT. Defaults: the miniature of issue 4 (the real model: video 3072 / FFN 14336,
+/// action 1024 / FFN 4096, 24 heads × 128, 30 layers, text 4096).
+struct mot_config {
+  index_t video_dim = 256, video_ffn = 1024;
+  index_t action_dim = 128, action_ffn = 512;
+  index_t heads = 4, head_dim = 32;  ///< shared by both experts (one joint attention)
+  index_t layers = 4;
+  index_t latent_channels = 48;      ///< per video token (Wan2.2 VAE latents, patchified by the caller)
+  index_t action_channels = 96;      ///< the padded action layout
+  index_t proprio_dim = 96;          ///< the padded state
+  index_t text_dim = 256;            ///< width of the text-encoder embeddings
+  index_t freq_dim = 256;            ///< sinusoid width of the time embedding
+  double eps = 1e-6;
+  double rope_theta = 10000.0;
+};
+
+/// One sample's inputs to the joint forward.
+template <class Scalar>
+struct mot_inputs {
+  cref<Scalar> video;          ///< [grid.tokens(), latent_channels] noisy latents, frame 0 the clean frame
+  video_grid grid;
+  double t_video;              ///< model timestep 1000·σ_v of frames ≥ 1 (frame 0 always gets t = 0)
+  cref<Scalar> action;         ///< [T, action_channels] noisy action chunk
+  double t_action;             ///< model timestep 1000·σ_a
+  cref<Scalar> text;           ///< [L, text_dim] text-encoder embeddings
+  cref<Scalar> proprio;        ///< [1, proprio_dim] state at the chunk start (padded dims zeroed)
+  const mask_matrix* mask;     ///< [Sv + T, Sv + T], e.g. make_joint_mask
+};
+
+/// What the fast path caches per observation: every layer's frame-0 video K/V (computed once at
+/// t = 0) and the action expert's text context.
+template <class Scalar>
+struct action_cache {
+  std::vector<nn::kv_cache<Scalar>> layers;
+  matrix<Scalar> context;  ///< the action expert's context [L + 1, action_dim]
+};
+
+/// The MoT. Parameter names: "video.*" (patch_embedding, text_embedding.{0,2}, time_embedding,
+/// time_projection, blocks.<l>.*, head.*), "action.*" (action_embedding, text_embedding, time_*,
+/// blocks.<l>.*, head) and "proprio_embedding". Per layer and expert: own modulated LN → q, k, v
+/// (RMSNorm over all heads, RoPE: 3-D for video, 1-D over the chunk index for actions) → ONE joint
+/// sdpa over [video; action] with the sample's mask → split → own output projection and gated
+/// residual → own cross-attention to the context → own modulated FFN. The context is
+/// [text; Linear(proprio)] ([L + 1, text_dim]) through each expert's own 2-layer GELU MLP.
+/// Heads: video — Wan's modulated head to latent_channels; action — a plain Linear to action_channels.
+template <class Scalar>
+class mot {
+ public:
+  using scalar = Scalar;
+  struct layer_workspace {
+    typename nn::dit_block<Scalar>::workspace v, a;
+    typename nn::sdpa<Scalar>::workspace att;
+    matrix<Scalar> q, k, v_, o, dq, dk, dv, da;
+  };
+  struct workspace {
+    std::vector<layer_workspace> layers;
+    std::vector<matrix<Scalar>> xv, xa;  // layer inputs (index l) and the last layer's output (index L)
+    typename nn::linear<Scalar>::workspace patch, act_in, act_out, proprio;
+    typename nn::feed_forward<Scalar>::workspace text_v, text_a;
+    typename nn::time_embedder<Scalar>::workspace time_v, time_a;
+    typename nn::output_head<Scalar>::workspace head_v;
+    nn::rope_table<Scalar> rope_v, rope_a;
+    video_grid rope_grid{-1, -1, -1};
+    index_t rope_tokens = -1;
+    nn::time_index tt_v, tt_a;
+    Eigen::VectorXd t_v, t_a;
+    matrix<Scalar> ctx, ctx_v, ctx_a, e_v, e0_v, e_a, e0_a;
+    matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
+  };
+
+  mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
+    WBWAM_CHECK(cfg.video_dim > 0 && cfg.action_dim > 0 && cfg.layers > 0 && cfg.heads > 0 && cfg.head_dim > 0,
+                "mot: expected positive widths, heads, head_dim and layers");
+    const nn::dit_block_config vc{cfg.video_dim, cfg.video_ffn, cfg.heads, cfg.head_dim, cfg.video_dim, cfg.eps};
+    const nn::dit_block_config ac{cfg.action_dim, cfg.action_ffn, cfg.heads, cfg.head_dim, cfg.action_dim, cfg.eps};
+    patch_ = nn::linear<Scalar>(reg, "video.patch_embedding", cfg.latent_channels, cfg.video_dim);
+    text_v_ = nn::feed_forward<Scalar>(reg, "video.text_embedding", cfg.text_dim, cfg.video_dim, cfg.video_dim);
+    time_v_ = nn::time_embedder<Scalar>(reg, "video.", cfg.freq_dim, cfg.video_dim);
+    act_in_ = nn::linear<Scalar>(reg, "action.action_embedding", cfg.action_channels, cfg.action_dim);
+    text_a_ = nn::feed_forward<Scalar>(reg, "action.text_embedding", cfg.text_dim, cfg.action_dim, cfg.action_dim);
+    time_a_ = nn::time_embedder<Scalar>(reg, "action.", cfg.freq_dim, cfg.action_dim);
+    proprio_ = nn::linear<Scalar>(reg, "proprio_embedding", cfg.proprio_dim, cfg.text_dim);
+    for (index_t l = 0; l < cfg.layers; ++l) {
+      video_.emplace_back(reg, "video.blocks." + std::to_string(l), vc);
+      action_.emplace_back(reg, "action.blocks." + std::to_string(l), ac);
+    }
+    head_v_ = nn::output_head<Scalar>(reg, "video.head", cfg.video_dim, cfg.latent_channels, cfg.eps);
+    act_out_ = nn::linear<Scalar>(reg, "action.head", cfg.action_dim, cfg.action_channels);
+    core_ = nn::sdpa<Scalar>(cfg.heads, cfg.head_dim);
+  }
+
+  const mot_config& config() const { return cfg_; }
+  index_t inner_dim() const { return cfg_.heads * cfg_.head_dim; }
+
+  /// Wan-style init (PyTorch default Linear init, adaLN-Zero time projections and gates, zero video
+  /// head); the action head is random so that the action expert trains from the first step.
+  template <std::uniform_random_bit_generator G>
+  void init_default(G& g) const {
+    patch_.init_default(g);
+    text_v_.init_default(g);
+    time_v_.init_default(g);
+    act_in_.init_default(g);
+    text_a_.init_default(g);
+    time_a_.init_default(g);
+    proprio_.init_default(g);
+    for (std::size_t l = 0; l < video_.size(); ++l) {
+      video_[l].init_default(g);
+      action_[l].init_default(g);
+    }
+    head_v_.init_default(g);
+    act_out_.init_default(g);
+  }
+
+  /// Joint forward of one sample → velocity predictions v̂_video [Sv, latent_channels] and
+  /// v̂_action [T, action_channels]. Caches everything `backward` needs in `ws`.
+  void forward(workspace& ws, const mot_inputs<Scalar>& in, mref<Scalar> v_video, mref<Scalar> v_action) const {
+    const index_t sv = in.grid.tokens(), ta = in.action.rows(), s = sv + ta;
+    check_inputs(in);
+    nn::detail::check_shape(v_video, sv, cfg_.latent_channels, "mot v_video");
+    nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
+    prepare(ws, in.grid, ta);
+    embed_context(ws, in.text, in.proprio);
+    time_rows(ws, in.grid, in.t_video, ta, in.t_action);
+    time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
+    time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
+    patch_.forward(ws.patch, in.video, ws.xv[0]);
+    act_in_.forward(ws.act_in, in.action, ws.xa[0]);
+    for (std::size_t l = 0; l < video_.size(); ++l) {
+      auto& lw = ws.layers[l];
+      size_layer(lw, s);
+      video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q.topRows(sv), lw.k.topRows(sv),
+                                 lw.v_.topRows(sv));
+      action_[l].attention_inputs(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q.bottomRows(ta),
+                                  lw.k.bottomRows(ta), lw.v_.bottomRows(ta));
+      core_.forward(lw.att, lw.q, lw.k, lw.v_, in.mask, lw.o);
+      video_[l].finish(lw.v, ws.xv[l], lw.o.topRows(sv), ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
+      action_[l].finish(lw.a, ws.xa[l], lw.o.bottomRows(ta), ws.tt_a, ws.ctx_a, ws.xa[l + 1]);
+    }
+    head_v_.forward(ws.head_v, ws.xv.back(), ws.e_v, ws.tt_v, v_video);
+    act_out_.forward(ws.act_out, ws.xa.back(), v_action);
+  }
+
+  /// Backward of the last forward on `ws`: ∂L/∂v̂_video, ∂L/∂v̂_action → every parameter gradient
+  /// (accumulated). Inputs (latents, actions, text, proprio) are not differentiated.
+  void backward(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action) const {
+    const index_t sv = ws.xv[0].rows(), ta = ws.xa[0].rows();
+    nn::detail::check_shape(d_video, sv, cfg_.latent_channels, "mot backward d_video");
+    nn::detail::check_shape(d_action, ta, cfg_.action_channels, "mot backward d_action");
+    const index_t dvid = cfg_.video_dim, dact = cfg_.action_dim, lc = ws.ctx.rows();
+    for (auto* b : {&ws.dxv, &ws.dyv}) nn::detail::ensure_shape(*b, sv, dvid);
+    for (auto* b : {&ws.dxa, &ws.dya}) nn::detail::ensure_shape(*b, ta, dact);
+    nn::detail::ensure_shape(ws.de_v, ws.e_v.rows(), dvid);
+    nn::detail::ensure_shape(ws.de0_v, ws.e0_v.rows(), 6 * dvid);
+    nn::detail::ensure_shape(ws.de0_a, ws.e0_a.rows(), 6 * dact);
+    nn::detail::ensure_shape(ws.dctx_v, lc, dvid);
+    nn::detail::ensure_shape(ws.dctx_a, lc, dact);
+    ws.de_v.setZero();
+    ws.de0_v.setZero();
+    ws.de0_a.setZero();
+    ws.dctx_v.setZero();
+    ws.dctx_a.setZero();
+    head_v_.backward(ws.head_v, ws.tt_v, d_video, ws.dyv, ws.de_v);
+    act_out_.backward(ws.act_out, d_action, ws.dya);
+    for (std::size_t li = video_.size(); li-- > 0;) {
+      auto& lw = ws.layers[li];
+      const index_t s = sv + ta;
+      for (auto* b : {&lw.dq, &lw.dk, &lw.dv, &lw.da}) nn::detail::ensure_shape(*b, s, inner_dim());
+      video_[li].finish_backward(lw.v, ws.tt_v, ws.dyv, ws.dxv, lw.da.topRows(sv), ws.dctx_v);
+      action_[li].finish_backward(lw.a, ws.tt_a, ws.dya, ws.dxa, lw.da.bottomRows(ta), ws.dctx_a);
+      core_.backward(lw.att, lw.q, lw.k, lw.v_, lw.da, lw.dq, lw.dk, lw.dv);
+      video_[li].attention_inputs_backward(lw.v, ws.tt_v, &ws.rope_v, lw.dq.topRows(sv), lw.dk.topRows(sv),
+                                           lw.dv.topRows(sv), ws.dxv, ws.de0_v);
+      action_[li].attention_inputs_backward(lw.a, ws.tt_a, &ws.rope_a, lw.dq.bottomRows(ta), lw.dk.bottomRows(ta),
+                                            lw.dv.bottomRows(ta), ws.dxa, ws.de0_a);
+      ws.dyv.swap(ws.dxv);
+      ws.dya.swap(ws.dxa);
+    }
+    patch_.backward(ws.patch, ws.dyv, nn::no_grad<Scalar>());
+    act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
+    time_v_.backward(ws.time_v, ws.de_v, ws.de0_v);
+    time_a_.backward(ws.time_a, nn::no_grad<Scalar>(), ws.de0_a);
+    nn::detail::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
+    nn::detail::ensure_shape(ws.dctx_in2, lc, cfg_.text_dim);
+    text_v_.backward(ws.text_v, ws.dctx_v, ws.dctx_in);
+    text_a_.backward(ws.text_a, ws.dctx_a, ws.dctx_in2);
+    nn::detail::ensure_shape(ws.dprop, 1, cfg_.text_dim);
+    ws.dprop = ws.dctx_in.bottomRows(1) + ws.dctx_in2.bottomRows(1);
+    proprio_.backward(ws.proprio, ws.dprop, nn::no_grad<Scalar>());
+  }
+
+  /// Fast path, once per observation (use a workspace of its own, apart from the action steps'): run the video expert alone on the clean frame 0
+  /// (frame0 [H·W, latent_channels], t = 0, frame 0 attends only to itself as under the
+  /// first-frame-causal mask) and cache every layer's frame-0 K/V and the action context.
+  void prefill(workspace& ws, action_cache<Scalar>& cache, cref<Scalar> frame0, index_t height, index_t width,
+               cref<Scalar> text, cref<Scalar> proprio) const {
+    const video_grid g0{1, height, width};
+    const index_t sv = g0.tokens();
+    nn::detail::check_shape(frame0, sv, cfg_.latent_channels, "mot prefill frame0");
+    prepare_video(ws, g0);
+    embed_context(ws, text, proprio);
+    time_rows(ws, g0, 0.0, 0, 0.0);
+    time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
+    patch_.apply(frame0, ws.xv[0]);
+    cache.layers.resize(video_.size());
+    for (std::size_t l = 0; l < video_.size(); ++l) {
+      auto& lw = ws.layers[l];
+      size_layer(lw, sv);
+      video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q, lw.k, lw.v_);
+      core_.forward(lw.att, lw.q, lw.k, lw.v_, nullptr, lw.o);
+      video_[l].finish(lw.v, ws.xv[l], lw.o, ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
+      cache.layers[l].k = lw.k;
+      cache.layers[l].v = lw.v_;
+    }
+    cache.context = ws.ctx_a;
+  }
+
+  /// Fast path, once per denoising step: the action expert alone, its queries attending to
+  /// [cached frame-0 K/V ; own K/V] (mask [T, C + T] or nullptr = all). Equals the action rows of
+  /// the joint forward with action_video_access::first_frame (tested to 1e-5 in float).
+  void action_step(workspace& ws, const action_cache<Scalar>& cache, cref<Scalar> action, double t_action,
+                   const mask_matrix* mask, mref<Scalar> v_action) const {
+    const index_t ta = action.rows();
+    WBWAM_CHECK(cache.layers.size() == video_.size(), "mot action_step: expected a cache of ", video_.size(),
+                " layers (call prefill first), got ", cache.layers.size());
+    nn::detail::check_shape(action, ta, cfg_.action_channels, "mot action_step action");
+    nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot action_step v_action");
+    const index_t c = cache.layers[0].length();
+    if (mask) nn::detail::check_shape(*mask, ta, c + ta, "mot action_step mask");
+    prepare_action(ws, ta);
+    nn::detail::ensure_size(ws.t_a, 1);
+    ws.t_a(0) = t_action;
+    nn::detail::ensure_size(ws.tt_a, ta);
+    ws.tt_a.setZero();
+    nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
+    nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
+    time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
+    act_in_.apply(action, ws.xa[0]);
+    for (std::size_t l = 0; l < action_.size(); ++l) {
+      auto& lw = ws.layers[l];
+      const auto& kv = cache.layers[l];
+      for (auto* b : {&lw.k, &lw.v_}) nn::detail::ensure_shape(*b, c + ta, inner_dim());
+      for (auto* b : {&lw.q, &lw.o}) nn::detail::ensure_shape(*b, ta, inner_dim());
+      lw.k.topRows(c) = kv.k;
+      lw.v_.topRows(c) = kv.v;
+      action_[l].attention_inputs(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q, lw.k.bottomRows(ta),
+                                  lw.v_.bottomRows(ta));
+      core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
+      action_[l].finish(lw.a, ws.xa[l], lw.o, ws.tt_a, cache.context, ws.xa[l + 1]);
+    }
+    act_out_.apply(ws.xa.back(), v_action);
+  }
+
+ private:
+  void check_inputs(const mot_inputs<Scalar>& in) const {
+    const index_t sv = in.grid.tokens(), ta = in.action.rows();
+    WBWAM_CHECK(in.grid.frames >= 1 && in.grid.height >= 1 && in.grid.width >= 1,
+                "mot: expected a video grid of at least 1x1x1, got ", in.grid.frames, "x", in.grid.height, "x",
+                in.grid.width);
+    nn::detail::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
+    nn::detail::check_cols(in.action, cfg_.action_channels, "mot action");
+    nn::detail::check_cols(in.text, cfg_.text_dim, "mot text");
+    nn::detail::check_shape(in.proprio, 1, cfg_.proprio_dim, "mot proprio");
+    WBWAM_CHECK(in.mask != nullptr, "mot: expected a joint attention mask (make_joint_mask)");
+    nn::detail::check_shape(*in.mask, sv + ta, sv + ta, "mot mask");
+    WBWAM_CHECK(std::isfinite(in.t_video) && std::isfinite(in.t_action), "mot: expected finite timesteps, got ",
+                in.t_video, ", ", in.t_action);
+    WBWAM_CHECK(in.video.allFinite() && in.action.allFinite() && in.text.allFinite() && in.proprio.allFinite(),
+                "mot: expected finite inputs (video, action, text, proprio)");
+  }
+
+  void size_layer(layer_workspace& lw, index_t s) const {
+    for (auto* b : {&lw.q, &lw.k, &lw.v_, &lw.o}) nn::detail::ensure_shape(*b, s, inner_dim());
+  }
+
+  void prepare_action(workspace& ws, index_t ta) const {
+    const std::size_t n = video_.size();
+    if (ws.layers.size() != n) ws.layers.resize(n);
+    if (ws.xa.size() != n + 1) ws.xa.resize(n + 1);
+    for (auto& m : ws.xa) nn::detail::ensure_shape(m, ta, cfg_.action_dim);
+    if (ws.rope_tokens != ta) {
+      nn::make_rope_1d(ws.rope_a, ta, cfg_.head_dim, cfg_.rope_theta);
+      ws.rope_tokens = ta;
+    }
+  }
+
+  void prepare(workspace& ws, const video_grid& g, index_t ta) const {
+    prepare_action(ws, ta);
+    prepare_video(ws, g);
+  }
+
+  void prepare_video(workspace& ws, const video_grid& g) const {
+    if (ws.layers.size() != video_.size()) ws.layers.resize(video_.size());
+    if (ws.xv.size() != video_.size() + 1) ws.xv.resize(video_.size() + 1);
+    for (auto& m : ws.xv) nn::detail::ensure_shape(m, g.tokens(), cfg_.video_dim);
+    const auto& r = ws.rope_grid;
+    if (r.frames != g.frames || r.height != g.height || r.width != g.width) {
+      nn::make_rope_3d(ws.rope_v, g.frames, g.height, g.width, cfg_.head_dim, cfg_.rope_theta);
+      ws.rope_grid = g;
+    }
+  }
+
+  /// ctx = [text; Linear(proprio)] → per-expert context MLPs.
+  void embed_context(workspace& ws, cref<Scalar> text, cref<Scalar> proprio) const {
+    nn::detail::check_cols(text, cfg_.text_dim, "mot text");
+    nn::detail::check_shape(proprio, 1, cfg_.proprio_dim, "mot proprio");
+    const index_t lc = text.rows() + 1;
+    nn::detail::ensure_shape(ws.ctx, lc, cfg_.text_dim);
+    nn::detail::ensure_shape(ws.ctx_v, lc, cfg_.video_dim);
+    nn::detail::ensure_shape(ws.ctx_a, lc, cfg_.action_dim);
+    ws.ctx.topRows(lc - 1) = text;
+    proprio_.forward(ws.proprio, proprio, ws.ctx.bottomRows(1));
+    text_v_.forward(ws.text_v, ws.ctx, ws.ctx_v);
+    text_a_.forward(ws.text_a, ws.ctx, ws.ctx_a);
+  }
+
+  /// Video time rows [0, t_video] (frame 0 → row 0, later frames → row 1); action row [t_action].
+  void time_rows(workspace& ws, const video_grid& g, double t_video, index_t ta, double t_action) const {
+    nn::detail::ensure_size(ws.t_v, 2);
+    ws.t_v << 0.0, t_video;
+    nn::detail::ensure_size(ws.tt_v, g.tokens());
+    ws.tt_v.setOnes();
+    ws.tt_v.head(g.tokens_per_frame()).setZero();
+    nn::detail::ensure_size(ws.t_a, 1);
+    ws.t_a(0) = t_action;
+    nn::detail::ensure_size(ws.tt_a, ta);
+    ws.tt_a.setZero();
+    nn::detail::ensure_shape(ws.e_v, 2, cfg_.video_dim);
+    nn::detail::ensure_shape(ws.e0_v, 2, 6 * cfg_.video_dim);
+    nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
+    nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
+  }
+
+  mot_config cfg_;
+  nn::linear<Scalar> patch_, act_in_, act_out_, proprio_;
+  nn::feed_forward<Scalar> text_v_, text_a_;
+  nn::time_embedder<Scalar> time_v_, time_a_;
+  std::vector<nn::dit_block<Scalar>> video_, action_;
+  nn::output_head<Scalar> head_v_;
+  nn::sdpa<Scalar> core_;
+};
+
+}  // namespace wbwam::model
