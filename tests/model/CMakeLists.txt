@@ -1,2 +1,3 @@
 # SPDX-License-Identifier: BSD-3-Clause
 wbwam_add_test(test_model_mot SOURCES mot_test.cpp)
+wbwam_add_test(test_model_training SOURCES training_test.cpp)

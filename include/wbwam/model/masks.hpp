@@ -28,18 +28,24 @@ enum class action_video_access {
 ///  - video rows: first-frame causal — frame-0 tokens see only frame 0, later frames see all video;
 ///    video never sees actions (so the video expert's output does not depend on the actions);
 ///  - action rows: all actions, plus the video tokens `access` grants.
-inline mask_matrix make_joint_mask(const video_grid& grid, index_t action_tokens, action_video_access access) {
+/// Writes into `m` (resized only when the size changes).
+inline void make_joint_mask(mask_matrix& m, const video_grid& grid, index_t action_tokens, action_video_access access) {
   WBWAM_CHECK(grid.frames >= 0 && grid.height >= 0 && grid.width >= 0 && action_tokens >= 0,
               "make_joint_mask: expected non-negative sizes, got grid ", grid.frames, "x", grid.height, "x",
               grid.width, " and ", action_tokens, " action tokens");
   const index_t sv = grid.tokens(), f0 = grid.frames > 0 ? grid.tokens_per_frame() : 0, s = sv + action_tokens;
-  mask_matrix m = mask_matrix::Constant(s, s, false);
+  if (m.rows() != s || m.cols() != s) m.resize(s, s);
+  m.setConstant(false);
   m.topLeftCorner(sv, sv).setConstant(true);
   m.topLeftCorner(f0, sv).setConstant(false);
   m.topLeftCorner(f0, f0).setConstant(true);
   m.bottomRightCorner(action_tokens, action_tokens).setConstant(true);
   if (access == action_video_access::all) m.bottomLeftCorner(action_tokens, sv).setConstant(true);
   if (access == action_video_access::first_frame) m.bottomLeftCorner(action_tokens, f0).setConstant(true);
+}
+inline mask_matrix make_joint_mask(const video_grid& grid, index_t action_tokens, action_video_access access) {
+  mask_matrix m;
+  make_joint_mask(m, grid, action_tokens, access);
   return m;
 }
 
