@@ -162,3 +162,52 @@ TEST(UrdfLoader, StringAndFileAgree) {
 }
 
 }  // namespace
+
+// Loader + runtime model against the FK reference values of robot-models.md §9 (computed there by
+// an independent pure-Python FK and by KDL; six decimals, so the tolerance is 1e-6).
+#include "wbwam/kinematics.hpp"
+
+namespace {
+
+struct pose_row {
+  const char* frame;
+  double x, y, z, qw, qx, qy, qz;
+};
+
+void expect_poses(const std::string& file, double q_all, const std::vector<pose_row>& rows) {
+  const auto model = wbwam::build_model<double>(wbwam::load_urdf_file(data_dir + file));
+  typename wbwam::runtime_model<double>::data_type data(model);
+  const Eigen::VectorXd q = Eigen::VectorXd::Constant(model.nq(), q_all);
+  wbwam::forward_kinematics(model, data, q);
+  for (const auto& r : rows) {
+    const auto& X = wbwam::frame_pose(model, data, model.frame_id(r.frame));
+    EXPECT_NEAR(X.p(0), r.x, 1e-6) << file << " " << r.frame;
+    EXPECT_NEAR(X.p(1), r.y, 1e-6) << file << " " << r.frame;
+    EXPECT_NEAR(X.p(2), r.z, 1e-6) << file << " " << r.frame;
+    const Eigen::Vector4d quat = wbwam::rotation_to_quaternion_wxyz(X.R);
+    EXPECT_NEAR(quat(0), r.qw, 1e-6) << file << " " << r.frame;
+    EXPECT_NEAR(quat(1), r.qx, 1e-6) << file << " " << r.frame;
+    EXPECT_NEAR(quat(2), r.qy, 1e-6) << file << " " << r.frame;
+    EXPECT_NEAR(quat(3), r.qz, 1e-6) << file << " " << r.frame;
+  }
+}
+
+TEST(UrdfLoader, ReferenceFkValuesThroughTheRuntimeModel) {
+  expect_poses("/robots/g1/g1_29dof_rev_1_0.urdf", 0.1,
+               {{"left_knee_link", -0.033500, 0.140900, -0.436664, 0.992768, 0.040469, 0.097099, 0.057841},
+                {"torso_link", -0.003944, -0.000396, 0.044000, 0.996131, 0.047360, 0.052349, 0.052349},
+                {"left_wrist_yaw_link", 0.152106, 0.210917, 0.060501, 0.955802, 0.147266, 0.193905, 0.164792},
+                {"right_rubber_hand", 0.222381, -0.082396, 0.013140, 0.960079, 0.148643, 0.192763, 0.137825},
+                {"imu_in_torso", -0.026717, -0.020085, 0.194155, 0.996131, 0.047360, 0.052349, 0.052349}});
+  expect_poses("/robots/g1/g1_29dof.urdf", 0.1,
+               {{"torso_link", -0.003754, -0.002283, 0.053905, 0.996131, 0.047360, 0.052349, 0.052349},
+                {"left_wrist_yaw_link", 0.151203, 0.209919, 0.060506, 0.955802, 0.147266, 0.193905, 0.164792}});
+  expect_poses("/robots/wuji_hand/right.urdf", 0.2,
+               {{"right_finger1_tip_link", 0.031986, 0.102167, 0.098943, 0.823517, -0.349287, 0.002060, -0.447006},
+                {"right_finger3_tip_link", 0.013393, 0.026854, 0.187064, 0.962490, -0.098884, 0.252259, -0.014150}});
+  expect_poses("/robots/wuji_hand/left.urdf", 0.2,
+               {{"left_finger2_tip_link", 0.016951, -0.015391, 0.190595, 0.958201, -0.074840, 0.253374, 0.109784},
+                {"left_finger5_tip_link", 0.027133, 0.067004, 0.166486, 0.942470, -0.168142, 0.262184, -0.121402}});
+}
+
+}  // namespace
