@@ -20,8 +20,9 @@ namespace wbwam {
 ///        v_hat, u, mask: `Backend::const_view` [B, T, D]; w: `std::span<const scalar>` of B per-sample
 ///        loss weights w(σ_b); grad: `Backend::view` [B, T, D] receiving ∂L/∂v̂. Returns the batch loss L.
 ///
-/// Shapes that do not match, masks with entries other than 0/1, non-finite inputs and a weight span of
-/// the wrong length are wbwam::error. Models: `reference_masking`, `masked_mean_masking`, `no_masking`
+/// Shapes that do not match, masks with entries other than 0/1 (where the strategy reads the mask's
+/// values; `no_masking` ignores them), non-finite inputs and a weight span of the wrong length are
+/// wbwam::error. Models: `reference_masking`, `masked_mean_masking`, `no_masking`
 /// (masking/strategies.hpp).
 template <class S, class Backend>
 concept MaskStrategy = TensorBackend<Backend> && requires {
