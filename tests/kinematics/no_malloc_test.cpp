@@ -30,7 +30,13 @@ long allocations_during(F&& f) {
 
 TEST(KinematicsNoMalloc, CountingWorks) {
   // The counter itself must see an allocation, or the zero checks below prove nothing.
-  EXPECT_GT(allocations_during([] { std::vector<int> v(100); EXPECT_EQ(v.size(), 100u); }), 0);
+  // (An explicit operator-new call, which unlike a new-expression may not be elided.)
+  EXPECT_GT(allocations_during([] {
+              void* p = ::operator new(64);
+              static_cast<volatile char*>(p)[0] = 1;
+              ::operator delete(p);
+            }),
+            0);
 }
 
 TEST(KinematicsNoMalloc, CompileTimeModel) {
