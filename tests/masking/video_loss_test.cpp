@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
 #include <array>
 #include <cmath>
 #include <span>
+#include <unsupported/Eigen/AutoDiff>
 #include <vector>
 
 #include "wbwam/backend/eigen.hpp"
@@ -118,6 +120,39 @@ TEST(VideoLoss, PlainBackendAgrees) {
       video_loss<PB>(PB::view_of(std::as_const(pv)), PB::view_of(std::as_const(pu)), f.has_video, f.w, PB::view_of(pg));
   EXPECT_NEAR(le, lp, 1e-15);
   for (index_t i = 0; i < s.size(); ++i) EXPECT_EQ(pg.values[static_cast<std::size_t>(i)], f.grad.data.data()[i]);
+}
+
+TEST(VideoLoss, AutoDiffAndFloatInstantiations) {
+  using ad = Eigen::AutoDiffScalar<Eigen::VectorXd>;
+  using AB = eigen_backend<ad>;
+  pcg32 g(7);
+  const shape3 s{2, 3, 4};
+  const int n = static_cast<int>(s.size());
+  AB::tensor v = AB::make(s), u = AB::make(s), grad = AB::make(s);
+  for (int i = 0; i < n; ++i) {
+    v.data.data()[i] = ad(normal(g, 0, 1), n, i);
+    u.data.data()[i] = ad(normal(g, 0, 1), Eigen::VectorXd::Zero(n));
+    grad.data.data()[i] = ad(0.0, Eigen::VectorXd::Zero(n));
+  }
+  const std::vector<ad> w{ad(0.8, Eigen::VectorXd::Zero(n)), ad(1.1, Eigen::VectorXd::Zero(n))};
+  const std::array<bool, 2> has{true, true};
+  const ad l = video_loss<AB>(AB::view_of(std::as_const(v)), AB::view_of(std::as_const(u)), has, w, AB::view_of(grad));
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(l.derivatives()(i), grad.data.data()[i].value(), 1e-14) << i;
+
+  using FB = eigen_backend<float>;
+  FB::tensor fv = FB::make(s), fu = FB::make(s), fg = FB::make(s);
+  double hand = 0;
+  for (int i = 0; i < n; ++i) {
+    fv.data.data()[i] = static_cast<float>(v.data.data()[i].value());
+    fu.data.data()[i] = static_cast<float>(u.data.data()[i].value());
+    const index_t frame = (i / 4) % 3, b = i / 12;
+    const double e = double(fv.data.data()[i]) - double(fu.data.data()[i]);
+    if (frame > 0) hand += (b == 0 ? 0.8 : 1.1) * e * e / (2.0 * 4.0) / 2.0;
+  }
+  const std::vector<float> fw{0.8f, 1.1f};
+  const float lf =
+      video_loss<FB>(FB::view_of(std::as_const(fv)), FB::view_of(std::as_const(fu)), has, fw, FB::view_of(fg));
+  EXPECT_NEAR(lf, hand, 1e-5 * hand);
 }
 
 TEST(VideoLoss, BadInputIsAnError) {
