@@ -1,3 +1,4 @@
 # SPDX-License-Identifier: BSD-3-Clause
 wbwam_add_test(test_model_mot SOURCES mot_test.cpp)
 wbwam_add_test(test_model_training SOURCES training_test.cpp)
+wbwam_add_test(test_model_no_alloc SOURCES no_alloc_test.cpp)
