@@ -31,19 +31,19 @@ struct fixture {
   wbwam::robots::g1<double> model;
   wbwam::robots::g1<double>::data_type data{model};
   std::vector<Eigen::Matrix<double, 29, 1>> qs;
-  Eigen::MatrixXd Q;  // n_configs × 29
+  Eigen::MatrixXd Q;  // 29 × n_configs (one configuration per column)
   KDL::Tree tree;
   std::vector<KDL::JntArray> kdl_tree_qs;             // per configuration, tree joint order
   std::vector<std::string> frame_names, link13_names;
   std::vector<KDL::Chain> chains13;
   std::vector<std::vector<int>> chain13_q;            // per chain: model index of each chain joint
-  fixture() : Q(n_configs, 29) {
+  fixture() : Q(29, n_configs) {
     wbwam::pcg32 g(2026);
     for (int c = 0; c < n_configs; ++c) {
       Eigen::Matrix<double, 29, 1> q;
       for (int j = 0; j < 29; ++j) q(j) = wbwam::uniform(g, model.lower(j), model.upper(j));
       qs.push_back(q);
-      Q.row(c) = q.transpose();
+      Q.col(c) = q;
     }
     const std::string urdf = std::string(WBWAM_DATA_DIR) + "/robots/g1/g1_29dof_rev_1_0.urdf";
     if (!kdl_parser::treeFromFile(urdf, tree)) throw std::runtime_error("KDL could not read " + urdf);
@@ -194,19 +194,19 @@ void BM_kdl_jacobians13(benchmark::State& state) {
 }
 BENCHMARK(BM_kdl_jacobians13);
 
-// 512 configurations of the 13 links, written to the same B × 156 output both ways.
+// 512 configurations of the 13 links, written to the same 156 × B output both ways.
 void BM_scalar_fk13_batch512(benchmark::State& state) {
   fixture& f = fx();
-  Eigen::MatrixXd out(n_configs, 12 * 13);
+  Eigen::MatrixXd out(12 * 13, n_configs);
   for (auto _ : state) {
     for (int b = 0; b < n_configs; ++b) {
-      const Eigen::Matrix<double, 29, 1> q = f.Q.row(b).transpose();
+      const Eigen::Matrix<double, 29, 1> q = f.Q.col(b);
       wbwam::forward_kinematics(f.model, f.data, q, frames13{});
       for (std::size_t k = 0; k < 13; ++k) {
         const auto& X = f.data.X_root_frame[std::size_t(frames13::ids[k])];
-        for (int r = 0; r < 3; ++r) out(b, 12 * int(k) + r) = X.p(r);
+        for (int r = 0; r < 3; ++r) out(12 * int(k) + r, b) = X.p(r);
         for (int cc = 0; cc < 3; ++cc)
-          for (int r = 0; r < 3; ++r) out(b, 12 * int(k) + 3 + 3 * cc + r) = X.R(r, cc);
+          for (int r = 0; r < 3; ++r) out(12 * int(k) + 3 + 3 * cc + r, b) = X.R(r, cc);
       }
     }
     benchmark::DoNotOptimize(out.data());
@@ -220,7 +220,7 @@ template <std::size_t W>
 void BM_simd_fk13_batch512(benchmark::State& state) {
   fixture& f = fx();
   wbwam::batch_kinematics<wbwam::robots::g1_spec, W> batch;
-  Eigen::MatrixXd out(n_configs, 12 * 13);
+  Eigen::MatrixXd out(12 * 13, n_configs);
   for (auto _ : state) {
     batch.forward_kinematics(f.Q, frames13{}, out);
     benchmark::DoNotOptimize(out.data());

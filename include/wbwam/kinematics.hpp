@@ -10,3 +10,4 @@
 #include "wbwam/kinematics/jacobian.hpp"
 #include "wbwam/kinematics/simd.hpp"
 #include "wbwam/kinematics/batch.hpp"
+#include "wbwam/kinematics/wrist_mount.hpp"

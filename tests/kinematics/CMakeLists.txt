@@ -2,7 +2,7 @@
 # Kinematics tests. The Eigen-only tests always build; the KDL oracle, the generated-header drift
 # check, the variant models and the CLI test need urdfdom (wbwam::urdf) and KDL.
 
-wbwam_add_test(test_kinematics_core SOURCES reference_values_test.cpp scalar_types_test.cpp bad_input_test.cpp)
+wbwam_add_test(test_kinematics_core SOURCES reference_values_test.cpp scalar_types_test.cpp bad_input_test.cpp wrist_mount_test.cpp)
 wbwam_add_test(test_kinematics_jacobian SOURCES jacobian_test.cpp)
 wbwam_add_test(test_kinematics_no_malloc SOURCES no_malloc_test.cpp alloc_counter.cpp)
 wbwam_add_test(test_kinematics_batch SOURCES batch_test.cpp)

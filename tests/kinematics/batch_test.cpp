@@ -41,19 +41,19 @@ void batched_equals_scalar(int B) {
   const wbwam::robots::g1<double> model;
   decltype(model)::data_type data(model);
   wbwam::pcg32 g(52, W);
-  Eigen::MatrixXd Q(B, 29);
-  for (int b = 0; b < B; ++b) Q.row(b) = kin_test::random_configuration(model, g).transpose();
-  Eigen::MatrixXd out(B, 12 * int(frames::size));
+  Eigen::MatrixXd Q(29, B);
+  for (int b = 0; b < B; ++b) Q.col(b) = kin_test::random_configuration(model, g);
+  Eigen::MatrixXd out(12 * int(frames::size), B);
   batch.forward_kinematics(Q, frames{}, out);
   double worst = 0;
   for (int b = 0; b < B; ++b) {
-    const Eigen::Matrix<double, 29, 1> q = Q.row(b).transpose();
+    const Eigen::Matrix<double, 29, 1> q = Q.col(b);
     wbwam::forward_kinematics(model, data, q, frames{});
     for (std::size_t k = 0; k < frames::size; ++k) {
       const auto& X = data.X_root_frame[std::size_t(frames::ids[k])];
       for (int r = 0; r < 3; ++r) {
-        worst = std::max(worst, std::abs(out(b, 12 * int(k) + r) - X.p(r)));
-        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(out(b, 12 * int(k) + 3 + 3 * c + r) - X.R(r, c)));
+        worst = std::max(worst, std::abs(out(12 * int(k) + r, b) - X.p(r)));
+        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(out(12 * int(k) + 3 + 3 * c + r, b) - X.R(r, c)));
       }
     }
   }
@@ -88,11 +88,11 @@ TEST(KinematicsBatch, SameTemplatesOnSimdScalars) {
 TEST(KinematicsBatch, BadShapesAndValues) {
   wbwam::batch_kinematics<wbwam::robots::g1_spec, 4> batch;
   using frames = wbwam::robots::g1_fk_loss_frames;
-  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(8, 29), out(8, 12 * 13);
-  EXPECT_THROW(batch.forward_kinematics(Eigen::MatrixXd::Zero(8, 28), frames{}, out), wbwam::error);
-  Eigen::MatrixXd small(7, 12 * 13);
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(29, 8), out(12 * 13, 8);
+  EXPECT_THROW(batch.forward_kinematics(Eigen::MatrixXd::Zero(28, 8), frames{}, out), wbwam::error);
+  Eigen::MatrixXd small(12 * 13, 7);
   EXPECT_THROW(batch.forward_kinematics(Q, frames{}, small), wbwam::error);
-  Q(5, 3) = std::nan("");
+  Q(3, 5) = std::nan("");
   try {
     batch.forward_kinematics(Q, frames{}, out);
     FAIL() << "expected wbwam::error";

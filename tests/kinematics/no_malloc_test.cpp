@@ -95,8 +95,8 @@ TEST(KinematicsNoMalloc, FixedSizeAutoDiffAndBatch) {
   Eigen::Matrix<ad, 20, 1> q;
   for (int j = 0; j < 20; ++j) q(j) = ad(0.1, Eigen::Matrix<double, 20, 1>::Unit(j));
   wbwam::batch_kinematics<wbwam::robots::g1_spec, 4> batch;
-  const Eigen::MatrixXd Q = Eigen::MatrixXd::Constant(64, 29, 0.1);
-  Eigen::MatrixXd out(64, 12 * 13);
+  const Eigen::MatrixXd Q = Eigen::MatrixXd::Constant(29, 64, 0.1);
+  Eigen::MatrixXd out(12 * 13, 64);
   EXPECT_EQ(allocations_during([&] {
               wbwam::forward_kinematics(model, data, q);
               batch.forward_kinematics(Q, wbwam::robots::g1_fk_loss_frames{}, out);

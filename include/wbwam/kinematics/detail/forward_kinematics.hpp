@@ -26,6 +26,11 @@ inline void check_configuration(const Model& model, const Eigen::MatrixBase<Conf
   if constexpr (CompileTimeKinematicModel<Model> && ConfigVector::SizeAtCompileTime != Eigen::Dynamic)
     static_assert(ConfigVector::SizeAtCompileTime == Model::compile_time_nq, "forward_kinematics: q has the wrong fixed size");
   WBWAM_CHECK_SIZE(q.size(), Eigen::Index(model.nq()), "joint configuration q size");
+  if constexpr (std::is_floating_point_v<Scalar>) {
+    bool all_small = true;  // |q| <= 1e5 is false for NaN and ±inf: one branch-free pass in the common case
+    for (Eigen::Index j = 0; j < q.size(); ++j) all_small &= std::abs(q.derived().coeff(j)) <= Scalar(1e5);
+    if (all_small) [[likely]] return;
+  }
   for (Eigen::Index j = 0; j < q.size(); ++j)
     WBWAM_CHECK(is_finite(q.derived().coeff(j)), "joint configuration q: expected finite values, got ",
                 value_of(q.derived().coeff(j)), " for joint '", model.joint_name(int(j)), "'");
@@ -59,7 +64,7 @@ template <class Model, class ConfigVector, class Scalar = typename Model::scalar
   constexpr std::size_t n = std::size_t(Model::compile_time_nq);
   if constexpr (std::is_same_v<Scalar, double>) {
     bool in_range = true;
-    for (std::size_t j = 0; j < n; ++j) in_range = in_range && std::abs(q.coeff(Eigen::Index(j))) <= 1e5;
+    for (std::size_t j = 0; j < n; ++j) in_range &= std::abs(q.coeff(Eigen::Index(j))) <= 1e5;
     if (in_range) [[likely]] {
       for (std::size_t j = 0; j + 1 < n; j += 2) {
         f64x2 sv, cv;

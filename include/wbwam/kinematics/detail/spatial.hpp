@@ -11,20 +11,20 @@ namespace wbwam::detail {
 
 /// out = R_a · R_b (3×3), element-wise so no Eigen product traits are needed for exotic Scalars.
 template <class Scalar>
-inline void mat3_mul(const matrix3<Scalar>& a, const matrix3<Scalar>& b, matrix3<Scalar>& out) {
+[[gnu::always_inline]] inline void mat3_mul(const matrix3<Scalar>& a, const matrix3<Scalar>& b, matrix3<Scalar>& out) {
   for (int c = 0; c < 3; ++c)
     for (int r = 0; r < 3; ++r) out(r, c) = a(r, 0) * b(0, c) + a(r, 1) * b(1, c) + a(r, 2) * b(2, c);
 }
 
 /// out = R · v.
 template <class Scalar>
-inline void mat3_vec(const matrix3<Scalar>& R, const vector3<Scalar>& v, vector3<Scalar>& out) {
+[[gnu::always_inline]] inline void mat3_vec(const matrix3<Scalar>& R, const vector3<Scalar>& v, vector3<Scalar>& out) {
   for (int r = 0; r < 3; ++r) out(r) = R(r, 0) * v(0) + R(r, 1) * v(1) + R(r, 2) * v(2);
 }
 
 /// out = X_a · X_b. `out` must not alias either input.
 template <class Scalar>
-inline void compose_into(const transform<Scalar>& a, const transform<Scalar>& b, transform<Scalar>& out) {
+[[gnu::always_inline]] inline void compose_into(const transform<Scalar>& a, const transform<Scalar>& b, transform<Scalar>& out) {
   mat3_mul(a.R, b.R, out.R);
   mat3_vec(a.R, b.p, out.p);
   out.p += a.p;
@@ -92,7 +92,7 @@ inline matrix3<Scalar> rodrigues(const vector3<Scalar>& a, const Scalar& angle) 
 
 /// R ← R · Rot(K, θ) given s = sin θ, c = cos θ. Rotating about −a by θ is rotating about a by −θ.
 template <axis_kind K, class Scalar>
-inline void right_multiply_axis_rotation(matrix3<Scalar>& R, const Scalar& s_in, const Scalar& c) {
+[[gnu::always_inline]] inline void right_multiply_axis_rotation(matrix3<Scalar>& R, const Scalar& s_in, const Scalar& c) {
   constexpr bool negative = K == axis_kind::neg_x || K == axis_kind::neg_y || K == axis_kind::neg_z;
   const Scalar s = negative ? Scalar(-s_in) : s_in;
   // Rot_x: col1' = c col1 + s col2, col2' = c col2 − s col1 (and cyclically for y, z).
@@ -108,7 +108,7 @@ inline void right_multiply_axis_rotation(matrix3<Scalar>& R, const Scalar& s_in,
 
 /// The joint axis expressed in the world: ω = R · a, for a compile-time axis kind.
 template <axis_kind K, class Scalar>
-inline void axis_in_parent(const matrix3<Scalar>& R, const vector3<Scalar>& general_axis, vector3<Scalar>& out) {
+[[gnu::always_inline]] inline void axis_in_parent(const matrix3<Scalar>& R, const vector3<Scalar>& general_axis, vector3<Scalar>& out) {
   if constexpr (K == axis_kind::x) out = R.col(0);
   else if constexpr (K == axis_kind::y) out = R.col(1);
   else if constexpr (K == axis_kind::z) out = R.col(2);
