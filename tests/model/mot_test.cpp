@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The Mixture-of-Transformers: backward against central differences, mask semantics, and the
 // cached action-only fast path against the joint forward.
+#include "wbwam/model/mot.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "../nn/gradcheck.hpp"
-#include "wbwam/model/mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
@@ -67,12 +68,12 @@ TEST(JointMask, Structure) {
   const auto m = make_joint_mask(g, 2, action_video_access::first_frame);
   ASSERT_EQ(m.rows(), 8);
   EXPECT_TRUE(m(0, 1));
-  EXPECT_FALSE(m(0, 2));   // frame 0 does not see frame 1
-  EXPECT_TRUE(m(4, 0));    // frame 2 sees frame 0
-  EXPECT_TRUE(m(2, 5));    // frame 1 sees frame 2 (all video except frame-0 rows)
-  EXPECT_FALSE(m(3, 6));   // video never sees actions
-  EXPECT_TRUE(m(6, 1));    // action sees frame 0
-  EXPECT_FALSE(m(6, 2));   // ... but not frame 1
+  EXPECT_FALSE(m(0, 2));  // frame 0 does not see frame 1
+  EXPECT_TRUE(m(4, 0));   // frame 2 sees frame 0
+  EXPECT_TRUE(m(2, 5));   // frame 1 sees frame 2 (all video except frame-0 rows)
+  EXPECT_FALSE(m(3, 6));  // video never sees actions
+  EXPECT_TRUE(m(6, 1));   // action sees frame 0
+  EXPECT_FALSE(m(6, 2));  // ... but not frame 1
   EXPECT_TRUE(m(7, 6));
   const auto all = make_joint_mask(g, 2, action_video_access::all);
   EXPECT_TRUE(all(6, 5));

@@ -44,12 +44,12 @@ struct batch_data {
       text.push_back(test::random_matrix(g, 2, c.text_dim).cast<Scalar>());
       proprio.push_back(test::random_matrix(g, 1, c.proprio_dim).cast<Scalar>());
     }
-    mask[2].rightCols(1).setZero();  // a padded action dim
+    mask[2].rightCols(1).setZero();   // a padded action dim
     mask[2].bottomRows(1).setZero();  // a padded time step
     for (int b = 0; b < 3; ++b)
-      samples.push_back(training_sample<Scalar>{video[b], grid, b != 1, action[b],
-                                                b == 2 ? nn::cref<Scalar>(mask[b]) : nn::cref<Scalar>(mask[b].topRows(0)),
-                                                text[b], proprio[b]});
+      samples.push_back(training_sample<Scalar>{
+          video[b], grid, b != 1, action[b], b == 2 ? nn::cref<Scalar>(mask[b]) : nn::cref<Scalar>(mask[b].topRows(0)),
+          text[b], proprio[b]});
   }
 };
 
@@ -69,8 +69,8 @@ TEST(TrainingStep, LossMatchesIndependentRecomputation) {
   training_workspace<double> ws;
   pcg32 draws(91);
   reg.zero_grad();
-  const auto loss = mot_training_step(net, ws, std::span<const training_sample<double>>(data.samples), sampler,
-                                      sampler, weight, draws);
+  const auto loss = mot_training_step(net, ws, std::span<const training_sample<double>>(data.samples), sampler, sampler,
+                                      weight, draws);
 
   // Replay the documented draw order by hand and evaluate the formula with plain forwards.
   pcg32 r(91);
@@ -93,8 +93,8 @@ TEST(TrainingStep, LossMatchesIndependentRecomputation) {
     }
     const mask_matrix m = make_joint_mask(grid, 3, access);
     mat vv(8, 3), va(3, 4);
-    net.forward(fw, mot_inputs<double>{yv, grid, 1000 * sig_v, ya, 1000 * sig_a, data.text[b], data.proprio[b], &m},
-                vv, va);
+    net.forward(fw, mot_inputs<double>{yv, grid, 1000 * sig_v, ya, 1000 * sig_a, data.text[b], data.proprio[b], &m}, vv,
+                va);
     if (s.has_video) {
       const mat uv = ev - data.video[b];
       lv += weight(sigma_time(sig_v)) * (vv.bottomRows(4) - uv.bottomRows(4)).squaredNorm() / 12.0 / 3.0;
@@ -123,8 +123,8 @@ TEST(TrainingStep, GradientsMatchCentralDifferences) {
   tc.lambda_action = 1.3;
   auto loss = [&] {
     pcg32 draws(93);  // the same σ, masks and noise on every evaluation
-    return mot_training_step(net, ws, std::span<const training_sample<double>>(data.samples), sampler, sampler,
-                             weight, draws, tc)
+    return mot_training_step(net, ws, std::span<const training_sample<double>>(data.samples), sampler, sampler, weight,
+                             draws, tc)
         .total;
   };
   reg.zero_grad();

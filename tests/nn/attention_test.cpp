@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Attention: the SDPA core with masks, RoPE, self-attention with a K/V cache, cross-attention.
+#include "wbwam/nn/attention.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "gradcheck.hpp"
-#include "wbwam/nn/attention.hpp"
 
 using namespace wbwam;
 using namespace wbwam::nn;
@@ -180,8 +181,7 @@ namespace {
 struct attention_fixture {
   parameter_registry<double> reg;
   self_attention<double> attn;
-  attention_fixture(index_t d, index_t heads, index_t dh, std::uint64_t seed)
-      : attn(reg, "self_attn", d, heads, dh) {
+  attention_fixture(index_t d, index_t heads, index_t dh, std::uint64_t seed) : attn(reg, "self_attn", d, heads, dh) {
     pcg32 g(seed);
     attn.init_default(g);
     for (auto& p : reg) p.value += test::random_matrix(g, p.value.rows(), p.value.cols(), 0.2);

@@ -39,8 +39,8 @@ mat numeric_gradient(mat& m, F&& loss, double h = 1e-5) {
 }
 
 /// max |a − n| / max(max |n|, floor) ≤ rtol.
-inline void expect_grad_near(const mat& analytic, const mat& numeric, double rtol, const std::string& what,
-                             double floor = 1e-8) {
+inline void expect_grad_near(
+    const mat& analytic, const mat& numeric, double rtol, const std::string& what, double floor = 1e-8) {
   ASSERT_EQ(analytic.rows(), numeric.rows()) << what;
   ASSERT_EQ(analytic.cols(), numeric.cols()) << what;
   const double scale = std::max(numeric.cwiseAbs().maxCoeff(), floor);

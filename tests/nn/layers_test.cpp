@@ -63,8 +63,8 @@ TEST(Linear, ForwardIsAffineMap) {
 }
 
 template <class M>
-void check_module_backward(const M& m, parameter_registry<double>& reg, index_t rows, std::uint64_t seed,
-                           double rtol = 1e-6) {
+void check_module_backward(
+    const M& m, parameter_registry<double>& reg, index_t rows, std::uint64_t seed, double rtol = 1e-6) {
   pcg32 g(seed);
   for (auto& p : reg) p.value += test::random_matrix(g, p.value.rows(), p.value.cols(), 0.3);
   mat x = test::random_matrix(g, rows, m.input_dim());

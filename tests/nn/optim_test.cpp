@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // AdamW, the warmup + cosine schedule, gradient clipping, EMA, and an end-to-end overfit.
+#include "wbwam/nn/optim.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 
 #include "gradcheck.hpp"
 #include "wbwam/nn/feed_forward.hpp"
-#include "wbwam/nn/optim.hpp"
 
 using namespace wbwam;
 using namespace wbwam::nn;
@@ -52,7 +53,7 @@ TEST(Schedule, WarmupCosineValues) {
   EXPECT_EQ(s(0), 0.0);
   EXPECT_NEAR(s(5), 5e-4, 1e-18);
   EXPECT_NEAR(s(10), 1e-3, 1e-18);
-  EXPECT_NEAR(s(60), 1e-5 + 0.5 * (1e-3 - 1e-5), 1e-18);  // half way: cos(π/2) = 0
+  EXPECT_NEAR(s(60), 1e-5 + 0.5 * (1e-3 - 1e-5), 1e-18);                         // half way: cos(π/2) = 0
   EXPECT_NEAR(s(35), 1e-5 + 0.5 * (1e-3 - 1e-5) * (1 + std::sqrt(0.5)), 1e-17);  // quarter: cos(π/4)
   EXPECT_NEAR(s(110), 1e-5, 1e-18);
   EXPECT_NEAR(s(1000), 1e-5, 1e-18);

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // safetensors: round trips, half-precision reads, and every rejection path.
+#include "wbwam/io/safetensors.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 #include <string>
 
 #include "gradcheck.hpp"
-#include "wbwam/io/safetensors.hpp"
 
 using namespace wbwam;
 using namespace wbwam::nn;

@@ -15,8 +15,8 @@
 #pragma once
 
 #include <bit>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <string>
@@ -101,8 +101,7 @@ template <class Scalar>
 std::vector<unsigned char> serialize_safetensors(const nn::parameter_registry<Scalar>& reg,
                                                  const std::map<std::string, std::string>& metadata = {},
                                                  dtype type = dtype::f32) {
-  WBWAM_CHECK(type == dtype::f32 || type == dtype::f64, "safetensors: wbwam writes F32 or F64, got ",
-              dtype_name(type));
+  WBWAM_CHECK(type == dtype::f32 || type == dtype::f64, "safetensors: wbwam writes F32 or F64, got ", dtype_name(type));
   const std::size_t esize = detail::dtype_size(type);
   nlohmann::ordered_json header = nlohmann::ordered_json::object();
   if (!metadata.empty()) header["__metadata__"] = metadata;
@@ -139,8 +138,10 @@ std::vector<unsigned char> serialize_safetensors(const nn::parameter_registry<Sc
 
 /// Write the registry to `path` (see serialize_safetensors).
 template <class Scalar>
-void save_safetensors(const std::string& path, const nn::parameter_registry<Scalar>& reg,
-                      const std::map<std::string, std::string>& metadata = {}, dtype type = dtype::f32) {
+void save_safetensors(const std::string& path,
+                      const nn::parameter_registry<Scalar>& reg,
+                      const std::map<std::string, std::string>& metadata = {},
+                      dtype type = dtype::f32) {
   const auto bytes = serialize_safetensors(reg, metadata, type);
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   WBWAM_CHECK(out.good(), "safetensors: cannot open '", path, "' for writing");
@@ -160,25 +161,28 @@ void load_safetensors(const safetensors_file& file, nn::parameter_registry<Scala
   std::vector<nn::matrix<Scalar>> staged;
   staged.reserve(reg.size());
   for (const auto& p : reg) {
-    WBWAM_CHECK(file.contains(p.name), "safetensors: tensor '", p.name, "' expected by the model is missing from the file");
+    WBWAM_CHECK(file.contains(p.name), "safetensors: tensor '", p.name,
+                "' expected by the model is missing from the file");
     const auto& t = file.tensor(p.name);
     bool same = t.shape.size() == p.shape.size();
     for (std::size_t i = 0; same && i < t.shape.size(); ++i) same = t.shape[i] == static_cast<std::int64_t>(p.shape[i]);
     std::vector<index_t> fs(t.shape.begin(), t.shape.end());
-    WBWAM_CHECK(same, "safetensors: tensor '", p.name, "': shape ", nn::shape_string(fs), " in the file, the model expects ",
-                nn::shape_string(p.shape));
+    WBWAM_CHECK(same, "safetensors: tensor '", p.name, "': shape ", nn::shape_string(fs),
+                " in the file, the model expects ", nn::shape_string(p.shape));
     staged.emplace_back(p.value.rows(), p.value.cols());
     file.copy_values(t, staged.back().data());
   }
   if (opt.strict)
     for (const auto& t : file.tensors())
-      WBWAM_CHECK(reg.contains(t.name), "safetensors: tensor '", t.name, "' in the file is not a parameter of the model");
+      WBWAM_CHECK(reg.contains(t.name), "safetensors: tensor '", t.name,
+                  "' in the file is not a parameter of the model");
   for (std::size_t i = 0; i < reg.size(); ++i) reg[i].value = std::move(staged[i]);
 }
 
 /// Read `path` into the registry and return its metadata.
 template <class Scalar>
-std::map<std::string, std::string> load_safetensors(const std::string& path, nn::parameter_registry<Scalar>& reg,
+std::map<std::string, std::string> load_safetensors(const std::string& path,
+                                                    nn::parameter_registry<Scalar>& reg,
                                                     load_options opt = {}) {
   const auto file = safetensors_file::read(path);
   load_safetensors(file, reg, opt);

@@ -31,8 +31,8 @@ enum class action_video_access {
 /// Writes into `m` (resized only when the size changes).
 inline void make_joint_mask(mask_matrix& m, const video_grid& grid, index_t action_tokens, action_video_access access) {
   WBWAM_CHECK(grid.frames >= 0 && grid.height >= 0 && grid.width >= 0 && action_tokens >= 0,
-              "make_joint_mask: expected non-negative sizes, got grid ", grid.frames, "x", grid.height, "x",
-              grid.width, " and ", action_tokens, " action tokens");
+              "make_joint_mask: expected non-negative sizes, got grid ", grid.frames, "x", grid.height, "x", grid.width,
+              " and ", action_tokens, " action tokens");
   const index_t sv = grid.tokens(), f0 = grid.frames > 0 ? grid.tokens_per_frame() : 0, s = sv + action_tokens;
   if (m.rows() != s || m.cols() != s) m.resize(s, s);
   m.setConstant(false);

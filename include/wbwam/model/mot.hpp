@@ -25,11 +25,11 @@ struct mot_config {
   index_t action_dim = 128, action_ffn = 512;
   index_t heads = 4, head_dim = 32;  ///< shared by both experts (one joint attention)
   index_t layers = 4;
-  index_t latent_channels = 48;      ///< per video token (Wan2.2 VAE latents, patchified by the caller)
-  index_t action_channels = 96;      ///< the padded action layout
-  index_t proprio_dim = 96;          ///< the padded state
-  index_t text_dim = 256;            ///< width of the text-encoder embeddings
-  index_t freq_dim = 256;            ///< sinusoid width of the time embedding
+  index_t latent_channels = 48;  ///< per video token (Wan2.2 VAE latents, patchified by the caller)
+  index_t action_channels = 96;  ///< the padded action layout
+  index_t proprio_dim = 96;      ///< the padded state
+  index_t text_dim = 256;        ///< width of the text-encoder embeddings
+  index_t freq_dim = 256;        ///< sinusoid width of the time embedding
   double eps = 1e-6;
   double rope_theta = 10000.0;
 };
@@ -37,14 +37,14 @@ struct mot_config {
 /// One sample's inputs to the joint forward.
 template <class Scalar>
 struct mot_inputs {
-  cref<Scalar> video;          ///< [grid.tokens(), latent_channels] noisy latents, frame 0 the clean frame
+  cref<Scalar> video;  ///< [grid.tokens(), latent_channels] noisy latents, frame 0 the clean frame
   video_grid grid;
-  double t_video;              ///< model timestep 1000·σ_v of frames ≥ 1 (frame 0 always gets t = 0)
-  cref<Scalar> action;         ///< [T, action_channels] noisy action chunk
-  double t_action;             ///< model timestep 1000·σ_a
-  cref<Scalar> text;           ///< [L, text_dim] text-encoder embeddings
-  cref<Scalar> proprio;        ///< [1, proprio_dim] state at the chunk start (padded dims zeroed)
-  const mask_matrix* mask;     ///< [Sv + T, Sv + T], e.g. make_joint_mask
+  double t_video;           ///< model timestep 1000·σ_v of frames ≥ 1 (frame 0 always gets t = 0)
+  cref<Scalar> action;      ///< [T, action_channels] noisy action chunk
+  double t_action;          ///< model timestep 1000·σ_a
+  cref<Scalar> text;        ///< [L, text_dim] text-encoder embeddings
+  cref<Scalar> proprio;     ///< [1, proprio_dim] state at the chunk start (padded dims zeroed)
+  const mask_matrix* mask;  ///< [Sv + T, Sv + T], e.g. make_joint_mask
 };
 
 /// What the fast path caches per observation: every layer's frame-0 video K/V (computed once at
@@ -208,11 +208,16 @@ class mot {
     proprio_.backward(ws.proprio, ws.dprop, nn::no_grad<Scalar>());
   }
 
-  /// Fast path, once per observation (use a workspace of its own, apart from the action steps'): run the video expert alone on the clean frame 0
-  /// (frame0 [H·W, latent_channels], t = 0, frame 0 attends only to itself as under the
+  /// Fast path, once per observation (use a workspace of its own, apart from the action steps'): run the video expert
+  /// alone on the clean frame 0 (frame0 [H·W, latent_channels], t = 0, frame 0 attends only to itself as under the
   /// first-frame-causal mask) and cache every layer's frame-0 K/V and the action context.
-  void prefill(workspace& ws, action_cache<Scalar>& cache, cref<Scalar> frame0, index_t height, index_t width,
-               cref<Scalar> text, cref<Scalar> proprio) const {
+  void prefill(workspace& ws,
+               action_cache<Scalar>& cache,
+               cref<Scalar> frame0,
+               index_t height,
+               index_t width,
+               cref<Scalar> text,
+               cref<Scalar> proprio) const {
     const video_grid g0{1, height, width};
     const index_t sv = g0.tokens();
     nn::detail::check_shape(frame0, sv, cfg_.latent_channels, "mot prefill frame0");
@@ -237,8 +242,12 @@ class mot {
   /// Fast path, once per denoising step: the action expert alone, its queries attending to
   /// [cached frame-0 K/V ; own K/V] (mask [T, C + T] or nullptr = all). Equals the action rows of
   /// the joint forward with action_video_access::first_frame (tested to 1e-5 in float).
-  void action_step(workspace& ws, const action_cache<Scalar>& cache, cref<Scalar> action, double t_action,
-                   const mask_matrix* mask, mref<Scalar> v_action) const {
+  void action_step(workspace& ws,
+                   const action_cache<Scalar>& cache,
+                   cref<Scalar> action,
+                   double t_action,
+                   const mask_matrix* mask,
+                   mref<Scalar> v_action) const {
     const index_t ta = action.rows();
     WBWAM_CHECK(cache.layers.size() == video_.size(), "mot action_step: expected a cache of ", video_.size(),
                 " layers (call prefill first), got ", cache.layers.size());

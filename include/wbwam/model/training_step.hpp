@@ -14,7 +14,7 @@ namespace wbwam::model {
 /// One clean training sample.
 template <class Scalar>
 struct training_sample {
-  cref<Scalar> video;        ///< [grid.tokens(), latent_channels] clean latents x₀ (frame 0 = conditioning frame)
+  cref<Scalar> video;  ///< [grid.tokens(), latent_channels] clean latents x₀ (frame 0 = conditioning frame)
   video_grid grid;
   bool has_video;            ///< false: no video loss and the actions see no video
   cref<Scalar> action;       ///< [T, action_channels] clean normalised actions a₀
@@ -50,9 +50,14 @@ struct training_workspace {
 /// Runs forward and backward per sample, ADDING ∂L/∂θ into the registry's gradients (call
 /// zero_grad before). Returns the loss.
 template <class Scalar, TimeSampler SV, TimeSampler SA, LossWeight W, std::uniform_random_bit_generator G>
-training_loss mot_training_step(const mot<Scalar>& net, training_workspace<Scalar>& ws,
-                                std::span<const training_sample<Scalar>> batch, const SV& video_sampler,
-                                const SA& action_sampler, const W& weight, G& g, const training_config& cfg = {}) {
+training_loss mot_training_step(const mot<Scalar>& net,
+                                training_workspace<Scalar>& ws,
+                                std::span<const training_sample<Scalar>> batch,
+                                const SV& video_sampler,
+                                const SA& action_sampler,
+                                const W& weight,
+                                G& g,
+                                const training_config& cfg = {}) {
   WBWAM_CHECK(!batch.empty(), "mot_training_step: expected a non-empty batch");
   const auto& c = net.config();
   const double inv_b = 1.0 / static_cast<double>(batch.size());
@@ -82,8 +87,8 @@ training_loss mot_training_step(const mot<Scalar>& net, training_workspace<Scala
       ws.ya.array() *= s.action_mask.array();
       ws.ua.array() *= s.action_mask.array();
     }
-    const mot_inputs<Scalar> in{ws.yv, s.grid, 1000.0 * sv_sigma, ws.ya, 1000.0 * sa_sigma, s.text, s.proprio,
-                                &ws.mask};
+    const mot_inputs<Scalar> in{ws.yv,  s.grid,    1000.0 * sv_sigma, ws.ya, 1000.0 * sa_sigma,
+                                s.text, s.proprio, &ws.mask};
     net.forward(ws.net, in, ws.vv, ws.va);
     // Video: frames ≥ 1 only, zero without video. ws.dv / ws.da first hold v̂ − u, then ∂L/∂v̂.
     ws.dv.setZero();

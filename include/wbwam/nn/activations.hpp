@@ -25,7 +25,8 @@ Scalar gelu_tanh_grad(Scalar x) {
   const Scalar c = static_cast<Scalar>(0.79788456080286535588);
   const Scalar k = static_cast<Scalar>(0.044715);
   const Scalar t = tanh(c * (x + k * x * x * x));
-  return Scalar(0.5) * (Scalar(1) + t) + Scalar(0.5) * x * (Scalar(1) - t * t) * c * (Scalar(1) + Scalar(3) * k * x * x);
+  return Scalar(0.5) * (Scalar(1) + t) +
+         Scalar(0.5) * x * (Scalar(1) - t * t) * c * (Scalar(1) + Scalar(3) * k * x * x);
 }
 /// SiLU (swish): silu(x) = x·s(x), s the logistic sigmoid.
 template <class Scalar>
@@ -73,8 +74,8 @@ class gelu {
     detail::check_shape(dx, ws.x.rows(), dim_, "gelu backward dx");
     const auto x = ws.x.array();
     const auto t = ws.t.array();
-    dx.array() = dy.array() * (Scalar(0.5) * (Scalar(1) + t) +
-                               Scalar(0.5) * c() * x * (Scalar(1) - t.square()) * (Scalar(1) + Scalar(3) * k() * x.square()));
+    dx.array() = dy.array() * (Scalar(0.5) * (Scalar(1) + t) + Scalar(0.5) * c() * x * (Scalar(1) - t.square()) *
+                                                                   (Scalar(1) + Scalar(3) * k() * x.square()));
   }
 
  private:

@@ -40,16 +40,22 @@ class sdpa {
     return Scalar(1) / sqrt(static_cast<Scalar>(head_dim_));
   }
 
-  void forward(workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, const mask_matrix* mask,
-               mref<Scalar> out) const {
+  void forward(
+      workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, const mask_matrix* mask, mref<Scalar> out) const {
     check(q, k, v, mask);
     detail::check_shape(out, q.rows(), inner_dim(), "sdpa output");
     detail::sdpa_forward(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, out);
   }
 
   /// Needs the q, k, v of the last forward on `ws` (the caller owns them). dq, dk, dv are written.
-  void backward(workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, cref<Scalar> dout, mref<Scalar> dq,
-                mref<Scalar> dk, mref<Scalar> dv) const {
+  void backward(workspace& ws,
+                cref<Scalar> q,
+                cref<Scalar> k,
+                cref<Scalar> v,
+                cref<Scalar> dout,
+                mref<Scalar> dq,
+                mref<Scalar> dk,
+                mref<Scalar> dv) const {
     check(q, k, v, nullptr);
     WBWAM_CHECK(ws.probs.rows() == heads_ * q.rows() && ws.probs.cols() == k.rows(),
                 "sdpa backward: expected the q, k of the last forward (", ws.probs.rows() / heads_, " x ",
@@ -93,8 +99,12 @@ class qkv_projection {
   };
 
   qkv_projection() = default;
-  qkv_projection(parameter_registry<Scalar>& reg, const std::string& name, index_t model_dim, index_t heads,
-                 index_t head_dim, double eps = 1e-6)
+  qkv_projection(parameter_registry<Scalar>& reg,
+                 const std::string& name,
+                 index_t model_dim,
+                 index_t heads,
+                 index_t head_dim,
+                 double eps = 1e-6)
       : q_(reg, name + ".q", model_dim, heads * head_dim),
         k_(reg, name + ".k", model_dim, heads * head_dim),
         v_(reg, name + ".v", model_dim, heads * head_dim),
@@ -127,7 +137,11 @@ class qkv_projection {
     v_.apply(x, v);
   }
 
-  void forward(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, mref<Scalar> q, mref<Scalar> k,
+  void forward(workspace& ws,
+               cref<Scalar> x,
+               const rope_table<Scalar>* rope,
+               mref<Scalar> q,
+               mref<Scalar> k,
                mref<Scalar> v) const {
     detail::ensure_shape(ws.qr, x.rows(), inner_dim());
     detail::ensure_shape(ws.kr, x.rows(), inner_dim());
@@ -143,7 +157,11 @@ class qkv_projection {
   }
 
   /// ∂L/∂q, ∂L/∂k, ∂L/∂v (of the outputs) → dx [S, model_dim] (overwritten) + parameter gradients.
-  void backward(workspace& ws, const rope_table<Scalar>* rope, cref<Scalar> dq, cref<Scalar> dk, cref<Scalar> dv,
+  void backward(workspace& ws,
+                const rope_table<Scalar>* rope,
+                cref<Scalar> dq,
+                cref<Scalar> dk,
+                cref<Scalar> dv,
                 mref<Scalar> dx) const {
     const index_t s = ws.qr.rows();
     detail::ensure_shape(ws.g, s, inner_dim());
@@ -185,8 +203,12 @@ class self_attention {
   };
 
   self_attention() = default;
-  self_attention(parameter_registry<Scalar>& reg, const std::string& name, index_t model_dim, index_t heads,
-                 index_t head_dim, double eps = 1e-6)
+  self_attention(parameter_registry<Scalar>& reg,
+                 const std::string& name,
+                 index_t model_dim,
+                 index_t heads,
+                 index_t head_dim,
+                 double eps = 1e-6)
       : qkv_(reg, name, model_dim, heads, head_dim, eps),
         core_(heads, head_dim),
         o_(reg, name + ".o", heads * head_dim, model_dim) {}
@@ -202,8 +224,8 @@ class self_attention {
     o_.init_default(g);
   }
 
-  void forward(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const mask_matrix* mask,
-               mref<Scalar> y) const {
+  void forward(
+      workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const mask_matrix* mask, mref<Scalar> y) const {
     size(ws, x.rows());
     qkv_.forward(ws.qkv, x, rope, ws.q, ws.k, ws.v);
     core_.forward(ws.att, ws.q, ws.k, ws.v, mask, ws.a);
@@ -222,8 +244,12 @@ class self_attention {
   }
 
   /// Inference forward that also stores this call's K/V in `cache` (the prefill of a K/V cache).
-  void prefill(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const mask_matrix* mask,
-               mref<Scalar> y, kv_cache<Scalar>& cache) const {
+  void prefill(workspace& ws,
+               cref<Scalar> x,
+               const rope_table<Scalar>* rope,
+               const mask_matrix* mask,
+               mref<Scalar> y,
+               kv_cache<Scalar>& cache) const {
     size(ws, x.rows());
     qkv_.apply(x, rope, ws.q, ws.k, ws.v);
     core_.forward(ws.att, ws.q, ws.k, ws.v, mask, ws.a);
@@ -235,8 +261,12 @@ class self_attention {
   /// Inference forward of new tokens x [S, D] whose queries attend to [cached K/V ; own K/V];
   /// `mask` is [S, C + S] (nullptr = all). Equals the rows of a joint forward over
   /// [cached tokens ; x] whenever the cached tokens do not attend to x.
-  void forward_cached(workspace& ws, cref<Scalar> x, const rope_table<Scalar>* rope, const kv_cache<Scalar>& cache,
-                      const mask_matrix* mask, mref<Scalar> y) const {
+  void forward_cached(workspace& ws,
+                      cref<Scalar> x,
+                      const rope_table<Scalar>* rope,
+                      const kv_cache<Scalar>& cache,
+                      const mask_matrix* mask,
+                      mref<Scalar> y) const {
     detail::check_cols(cache.k, inner_dim(), "kv_cache k");
     detail::check_shape(cache.v, cache.length(), inner_dim(), "kv_cache v");
     const index_t s = x.rows(), c = cache.length();
@@ -278,8 +308,13 @@ class cross_attention {
   };
 
   cross_attention() = default;
-  cross_attention(parameter_registry<Scalar>& reg, const std::string& name, index_t model_dim, index_t context_dim,
-                  index_t heads, index_t head_dim, double eps = 1e-6)
+  cross_attention(parameter_registry<Scalar>& reg,
+                  const std::string& name,
+                  index_t model_dim,
+                  index_t context_dim,
+                  index_t heads,
+                  index_t head_dim,
+                  double eps = 1e-6)
       : q_(reg, name + ".q", model_dim, heads * head_dim),
         k_(reg, name + ".k", context_dim, heads * head_dim),
         v_(reg, name + ".v", context_dim, heads * head_dim),

@@ -43,7 +43,9 @@ class dit_block {
   };
 
   dit_block() = default;
-  dit_block(parameter_registry<Scalar>& reg, const std::string& name, const dit_block_config& cfg,
+  dit_block(parameter_registry<Scalar>& reg,
+            const std::string& name,
+            const dit_block_config& cfg,
             bool cross_attention = true)
       : cfg_(cfg),
         mod_(reg, name + ".modulation", cfg.dim),
@@ -56,8 +58,8 @@ class dit_block {
         has_cross_(cross_attention) {
     if (has_cross_) {
       norm3_ = layer_norm<Scalar>(reg, name + ".norm3", cfg.dim, true, cfg.eps);
-      cross_ = nn::cross_attention<Scalar>(reg, name + ".cross_attn", cfg.dim, cfg.context_dim, cfg.heads,
-                                           cfg.head_dim, cfg.eps);
+      cross_ = nn::cross_attention<Scalar>(reg, name + ".cross_attn", cfg.dim, cfg.context_dim, cfg.heads, cfg.head_dim,
+                                           cfg.eps);
     }
   }
 
@@ -79,8 +81,14 @@ class dit_block {
 
   /// x [S, D], e0 [N, 6D] (time_embedder output), tt [S] rows of e0 per token, rope for S tokens
   /// (or nullptr), mask [S, S] (or nullptr), context [L, context_dim] → y [S, D].
-  void forward(workspace& ws, cref<Scalar> x, cref<Scalar> e0, const time_index& tt, const rope_table<Scalar>* rope,
-               const mask_matrix* mask, cref<Scalar> context, mref<Scalar> y) const {
+  void forward(workspace& ws,
+               cref<Scalar> x,
+               cref<Scalar> e0,
+               const time_index& tt,
+               const rope_table<Scalar>* rope,
+               const mask_matrix* mask,
+               cref<Scalar> context,
+               mref<Scalar> y) const {
     const index_t s = x.rows();
     for (auto* b : {&ws.q, &ws.k, &ws.v, &ws.a}) detail::ensure_shape(*b, s, inner_dim());
     attention_inputs(ws, x, e0, tt, rope, ws.q, ws.k, ws.v);
@@ -90,8 +98,13 @@ class dit_block {
 
   /// dy [S, D] → dx [S, D] (overwritten); de0 [N, 6D] += ∂L/∂e0; dcontext [L, context_dim] +=
   /// ∂L/∂context (empty: skipped); parameter gradients accumulate.
-  void backward(workspace& ws, const time_index& tt, const rope_table<Scalar>* rope, cref<Scalar> dy,
-                mref<Scalar> dx, mref<Scalar> de0, mref<Scalar> dcontext) const {
+  void backward(workspace& ws,
+                const time_index& tt,
+                const rope_table<Scalar>* rope,
+                cref<Scalar> dy,
+                mref<Scalar> dx,
+                mref<Scalar> de0,
+                mref<Scalar> dcontext) const {
     const index_t s = ws.x1.rows();
     for (auto* b : {&ws.da, &ws.dq, &ws.dk, &ws.dv}) detail::ensure_shape(*b, s, inner_dim());
     finish_backward(ws, tt, dy, dx, ws.da, dcontext);
@@ -103,8 +116,14 @@ class dit_block {
   // --- attention inputs in one sdpa and then finishes each expert with its own half) ----------
 
   /// m = base + e0; q, k, v [S, H·d_h] of LN₁(x) ⊙ (1 + m₁) + m₀.
-  void attention_inputs(workspace& ws, cref<Scalar> x, cref<Scalar> e0, const time_index& tt,
-                        const rope_table<Scalar>* rope, mref<Scalar> q, mref<Scalar> k, mref<Scalar> v) const {
+  void attention_inputs(workspace& ws,
+                        cref<Scalar> x,
+                        cref<Scalar> e0,
+                        const time_index& tt,
+                        const rope_table<Scalar>* rope,
+                        mref<Scalar> q,
+                        mref<Scalar> k,
+                        mref<Scalar> v) const {
     const index_t s = x.rows(), d = cfg_.dim;
     detail::check_cols(x, d, "dit_block x");
     detail::ensure_shape(ws.h1, s, d);
@@ -118,8 +137,8 @@ class dit_block {
 
   /// Given the attention output a [S, H·d_h] of this expert's queries (before the output projection):
   /// x₁ = x + m₂ ⊙ O(a), the cross-attention and the modulated FFN → y [S, D].
-  void finish(workspace& ws, cref<Scalar> x, cref<Scalar> a, const time_index& tt, cref<Scalar> context,
-              mref<Scalar> y) const {
+  void finish(
+      workspace& ws, cref<Scalar> x, cref<Scalar> a, const time_index& tt, cref<Scalar> context, mref<Scalar> y) const {
     const index_t s = x.rows(), d = cfg_.dim;
     detail::check_shape(y, s, d, "dit_block y");
     detail::check_shape(a, s, inner_dim(), "dit_block attention output");
@@ -142,8 +161,12 @@ class dit_block {
 
   /// Backward of `finish`: dy → dx_residual = ∂L/∂x along the residual path (overwritten),
   /// da = ∂L/∂a (overwritten), dcontext += ∂L/∂context. Starts this block's ∂m accumulation.
-  void finish_backward(workspace& ws, const time_index& tt, cref<Scalar> dy, mref<Scalar> dx_residual,
-                       mref<Scalar> da, mref<Scalar> dcontext) const {
+  void finish_backward(workspace& ws,
+                       const time_index& tt,
+                       cref<Scalar> dy,
+                       mref<Scalar> dx_residual,
+                       mref<Scalar> da,
+                       mref<Scalar> dcontext) const {
     const index_t s = ws.x1.rows(), d = cfg_.dim;
     detail::check_shape(dy, s, d, "dit_block backward dy");
     detail::check_shape(dx_residual, s, d, "dit_block backward dx");
@@ -173,8 +196,13 @@ class dit_block {
   }
 
   /// Backward of `attention_inputs`: dq, dk, dv → dx += ∂L/∂x, de0 += ∂L/∂e0 (ends the ∂m accumulation).
-  void attention_inputs_backward(workspace& ws, const time_index& tt, const rope_table<Scalar>* rope,
-                                 cref<Scalar> dq, cref<Scalar> dk, cref<Scalar> dv, mref<Scalar> dx,
+  void attention_inputs_backward(workspace& ws,
+                                 const time_index& tt,
+                                 const rope_table<Scalar>* rope,
+                                 cref<Scalar> dq,
+                                 cref<Scalar> dk,
+                                 cref<Scalar> dv,
+                                 mref<Scalar> dx,
                                  mref<Scalar> de0) const {
     qkv_.backward(ws.qkv, rope, dq, dk, dv, ws.du);
     modulate_backward<Scalar>(ws.h1, ws.m, 0, tt, ws.du, ws.dh, ws.dm);

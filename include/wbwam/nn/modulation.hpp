@@ -15,7 +15,14 @@ using time_index = Eigen::Matrix<index_t, Eigen::Dynamic, 1>;
 
 /// Wan's chunk order of the 6·D modulation: e[0] shift_msa, e[1] scale_msa, e[2] gate_msa,
 /// e[3] shift_mlp, e[4] scale_mlp, e[5] gate_mlp.
-enum class mod_chunk : index_t { shift_msa = 0, scale_msa = 1, gate_msa = 2, shift_mlp = 3, scale_mlp = 4, gate_mlp = 5 };
+enum class mod_chunk : index_t {
+  shift_msa = 0,
+  scale_msa = 1,
+  gate_msa = 2,
+  shift_mlp = 3,
+  scale_mlp = 4,
+  gate_mlp = 5
+};
 
 /// The block's modulation m = base + e0, "<name>" of shape {1, chunks, D} (Wan's `modulation`).
 /// Wan initialises the base ~ N(0, 1/D); adaLN-Zero additionally zeroes the gate chunks so that,
@@ -88,8 +95,13 @@ void modulate(cref<Scalar> xn, cref<Scalar> m, index_t shift, const time_index& 
 }
 /// Backward of modulate: dxn = dout ⊙ (1 + scale), dm[τ(s)] += (dout, dout ⊙ xn) on the shift/scale chunks.
 template <class Scalar>
-void modulate_backward(cref<Scalar> xn, cref<Scalar> m, index_t shift, const time_index& tt, cref<Scalar> dout,
-                       mref<Scalar> dxn, mref<Scalar> dm) {
+void modulate_backward(cref<Scalar> xn,
+                       cref<Scalar> m,
+                       index_t shift,
+                       const time_index& tt,
+                       cref<Scalar> dout,
+                       mref<Scalar> dxn,
+                       mref<Scalar> dm) {
   const index_t d = xn.cols();
   detail::check_shape(dm, m.rows(), m.cols(), "modulate backward dm");
   detail::check_shape(dxn, xn.rows(), d, "modulate backward dxn");
@@ -106,16 +118,20 @@ template <class Scalar>
 void gated_residual(cref<Scalar> y, cref<Scalar> m, index_t gate, const time_index& tt, mref<Scalar> x) {
   const index_t d = y.cols();
   detail::check_time_index(tt, y.rows(), m.rows());
-  WBWAM_CHECK(m.cols() >= (gate + 1) * d, "gated_residual: m has ", m.cols(), " columns, expected >= ",
-              (gate + 1) * d);
+  WBWAM_CHECK(m.cols() >= (gate + 1) * d, "gated_residual: m has ", m.cols(), " columns, expected >= ", (gate + 1) * d);
   detail::check_shape(x, y.rows(), d, "gated_residual x");
   for (index_t s = 0; s < y.rows(); ++s) x.row(s) += y.row(s).cwiseProduct(m.row(tt(s)).segment(gate * d, d));
 }
 /// Backward of gated_residual (the identity path passes dout through unchanged):
 /// dy = dout ⊙ gate, dm[τ(s)] += dout ⊙ y on the gate chunk.
 template <class Scalar>
-void gated_residual_backward(cref<Scalar> y, cref<Scalar> m, index_t gate, const time_index& tt, cref<Scalar> dout,
-                             mref<Scalar> dy, mref<Scalar> dm) {
+void gated_residual_backward(cref<Scalar> y,
+                             cref<Scalar> m,
+                             index_t gate,
+                             const time_index& tt,
+                             cref<Scalar> dout,
+                             mref<Scalar> dy,
+                             mref<Scalar> dm) {
   const index_t d = y.cols();
   detail::check_shape(dy, y.rows(), d, "gated_residual backward dy");
   detail::check_shape(dm, m.rows(), m.cols(), "gated_residual backward dm");

@@ -19,8 +19,8 @@ namespace wbwam::nn {
 /// The module itself is the constant structure (config + pointers into a parameter_registry);
 /// everything a call writes lives in the workspace, so one module serves many workspaces.
 template <class M>
-concept Module = requires(const M& m, typename M::workspace& ws, cref<typename M::scalar> x,
-                          mref<typename M::scalar> y) {
+concept Module =
+    requires(const M& m, typename M::workspace& ws, cref<typename M::scalar> x, mref<typename M::scalar> y) {
   typename M::scalar;
   requires std::default_initializable<typename M::workspace>;
   { m.input_dim() } -> std::convertible_to<index_t>;

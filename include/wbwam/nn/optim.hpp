@@ -29,8 +29,8 @@ struct warmup_cosine_schedule {
                 warmup_steps, ", total ", total_steps, ", min_lr ", min_lr, ", peak_lr ", peak_lr);
     if (step < warmup_steps) return peak_lr * static_cast<double>(step) / static_cast<double>(warmup_steps);
     if (total_steps == warmup_steps) return peak_lr;
-    const double p = std::min(1.0, static_cast<double>(step - warmup_steps) /
-                                       static_cast<double>(total_steps - warmup_steps));
+    const double p =
+        std::min(1.0, static_cast<double>(step - warmup_steps) / static_cast<double>(total_steps - warmup_steps));
     return min_lr + 0.5 * (peak_lr - min_lr) * (1.0 + std::cos(std::numbers::pi * p));
   }
 };
@@ -55,10 +55,10 @@ template <class Scalar>
 class adamw {
  public:
   adamw(const parameter_registry<Scalar>& reg, adamw_config cfg = {}) : cfg_(cfg) {
-    WBWAM_CHECK(cfg.beta1 >= 0 && cfg.beta1 < 1 && cfg.beta2 >= 0 && cfg.beta2 < 1 && cfg.eps > 0 &&
-                    cfg.weight_decay >= 0,
-                "adamw: expected betas in [0, 1), eps > 0, weight_decay >= 0, got ", cfg.beta1, ", ", cfg.beta2, ", ",
-                cfg.eps, ", ", cfg.weight_decay);
+    WBWAM_CHECK(
+        cfg.beta1 >= 0 && cfg.beta1 < 1 && cfg.beta2 >= 0 && cfg.beta2 < 1 && cfg.eps > 0 && cfg.weight_decay >= 0,
+        "adamw: expected betas in [0, 1), eps > 0, weight_decay >= 0, got ", cfg.beta1, ", ", cfg.beta2, ", ", cfg.eps,
+        ", ", cfg.weight_decay);
     for (const auto& p : reg) {
       m_.push_back(matrix<Scalar>::Zero(p.value.rows(), p.value.cols()));
       v_.push_back(matrix<Scalar>::Zero(p.value.rows(), p.value.cols()));
@@ -84,13 +84,14 @@ class adamw {
     const auto eps = static_cast<Scalar>(cfg_.eps);
     for (std::size_t i = 0; i < m_.size(); ++i) {
       auto& p = reg[i];
-      WBWAM_CHECK(p.value.rows() == m_[i].rows() && p.value.cols() == m_[i].cols(), "adamw::step: parameter '",
-                  p.name, "' changed shape");
+      WBWAM_CHECK(p.value.rows() == m_[i].rows() && p.value.cols() == m_[i].cols(), "adamw::step: parameter '", p.name,
+                  "' changed shape");
       const bool decay = cfg_.weight_decay > 0 && (!cfg_.decay_only_matrices || p.ndim() >= 2);
       const auto keep = static_cast<Scalar>(decay ? 1.0 - lr * cfg_.weight_decay : 1.0);
       m_[i] = b1 * m_[i] + (Scalar(1) - b1) * p.grad;
       v_[i] = b2 * v_[i] + (Scalar(1) - b2) * p.grad.cwiseAbs2();
-      p.value.array() = keep * p.value.array() - step_size * m_[i].array() / (v_[i].array().sqrt() * inv_sqrt_bc2 + eps);
+      p.value.array() =
+          keep * p.value.array() - step_size * m_[i].array() / (v_[i].array().sqrt() * inv_sqrt_bc2 + eps);
     }
   }
 

@@ -66,8 +66,8 @@ class parameter_registry {
       WBWAM_CHECK(d >= 0, "parameter_registry::add: '", name, "' expected non-negative extents, got ",
                   shape_string(shape));
     const auto [rows, cols] = storage_shape(shape);
-    params_.push_back(parameter<Scalar>{name, std::move(shape), matrix<Scalar>::Zero(rows, cols),
-                                        matrix<Scalar>::Zero(rows, cols)});
+    params_.push_back(
+        parameter<Scalar>{name, std::move(shape), matrix<Scalar>::Zero(rows, cols), matrix<Scalar>::Zero(rows, cols)});
     index_.emplace(name, params_.size() - 1);
     return params_.back();
   }

@@ -45,8 +45,7 @@ void rope_fill(rope_table<Scalar>& t, index_t row, index_t col0, index_t dim, do
 
 /// 1-D RoPE for `tokens` tokens at positions offset, offset+1, … (the action chunk index).
 template <class Scalar>
-void make_rope_1d(rope_table<Scalar>& t, index_t tokens, index_t head_dim, double theta = 10000.0,
-                  index_t offset = 0) {
+void make_rope_1d(rope_table<Scalar>& t, index_t tokens, index_t head_dim, double theta = 10000.0, index_t offset = 0) {
   WBWAM_CHECK(head_dim > 0 && head_dim % 2 == 0, "rope 1-D: expected an even head_dim, got ", head_dim);
   WBWAM_CHECK(tokens >= 0 && theta > 0, "rope 1-D: expected tokens >= 0 and theta > 0, got ", tokens, ", ", theta);
   detail::ensure_shape(t.cos, tokens, head_dim / 2);
@@ -59,8 +58,13 @@ void make_rope_1d(rope_table<Scalar>& t, index_t tokens, index_t head_dim, doubl
 /// with the frame index, the next h/2 with the row, the last w/2 with the column, each with its own
 /// frequency ladder ω_j = θ^(−2j/part) (rope_3d_split_of).
 template <class Scalar>
-void make_rope_3d(rope_table<Scalar>& t, index_t frames, index_t height, index_t width, index_t head_dim,
-                  double theta = 10000.0, index_t frame_offset = 0) {
+void make_rope_3d(rope_table<Scalar>& t,
+                  index_t frames,
+                  index_t height,
+                  index_t width,
+                  index_t head_dim,
+                  double theta = 10000.0,
+                  index_t frame_offset = 0) {
   const rope_3d_split sp = rope_3d_split_of(head_dim);
   WBWAM_CHECK(frames >= 0 && height >= 0 && width >= 0, "rope 3-D: expected a non-negative grid, got ", frames, "x",
               height, "x", width);

@@ -61,8 +61,8 @@ inline void ensure_size(V& v, index_t n) {
 /// Shape check of a [rows, cols] argument with a message naming it.
 template <class M>
 inline void check_shape(const M& m, index_t rows, index_t cols, const char* what) {
-  WBWAM_CHECK(m.rows() == rows && m.cols() == cols, what, ": expected [", rows, ", ", cols, "], got [", m.rows(),
-              ", ", m.cols(), "]");
+  WBWAM_CHECK(m.rows() == rows && m.cols() == cols, what, ": expected [", rows, ", ", cols, "], got [", m.rows(), ", ",
+              m.cols(), "]");
 }
 template <class M>
 inline void check_cols(const M& m, index_t cols, const char* what) {

@@ -46,8 +46,8 @@ class time_embedder {
   };
 
   time_embedder() = default;
-  time_embedder(parameter_registry<Scalar>& reg, const std::string& prefix, index_t freq_dim, index_t dim,
-                index_t chunks = 6)
+  time_embedder(
+      parameter_registry<Scalar>& reg, const std::string& prefix, index_t freq_dim, index_t dim, index_t chunks = 6)
       : l1_(reg, prefix + "time_embedding.0", freq_dim, dim),
         l2_(reg, prefix + "time_embedding.2", dim, dim),
         l3_(reg, prefix + "time_projection.1", dim, chunks * dim) {}

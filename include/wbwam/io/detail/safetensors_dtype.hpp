@@ -15,10 +15,14 @@ enum class dtype { f64, f32, f16, bf16 };
 
 inline const char* dtype_name(dtype t) {
   switch (t) {
-    case dtype::f64: return "F64";
-    case dtype::f32: return "F32";
-    case dtype::f16: return "F16";
-    case dtype::bf16: return "BF16";
+    case dtype::f64:
+      return "F64";
+    case dtype::f32:
+      return "F32";
+    case dtype::f16:
+      return "F16";
+    case dtype::bf16:
+      return "BF16";
   }
   return "?";
 }
@@ -36,20 +40,28 @@ inline std::size_t spec_dtype_size(std::string_view name) {
 
 /// The readable dtype of a name, or false when wbwam does not read it.
 inline bool parse_dtype(std::string_view name, dtype& out) {
-  if (name == "F64") out = dtype::f64;
-  else if (name == "F32") out = dtype::f32;
-  else if (name == "F16") out = dtype::f16;
-  else if (name == "BF16") out = dtype::bf16;
-  else return false;
+  if (name == "F64")
+    out = dtype::f64;
+  else if (name == "F32")
+    out = dtype::f32;
+  else if (name == "F16")
+    out = dtype::f16;
+  else if (name == "BF16")
+    out = dtype::bf16;
+  else
+    return false;
   return true;
 }
 
 inline std::size_t dtype_size(dtype t) {
   switch (t) {
-    case dtype::f64: return 8;
-    case dtype::f32: return 4;
+    case dtype::f64:
+      return 8;
+    case dtype::f32:
+      return 4;
     case dtype::f16:
-    case dtype::bf16: return 2;
+    case dtype::bf16:
+      return 2;
   }
   return 0;
 }

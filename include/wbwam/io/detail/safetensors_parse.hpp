@@ -6,11 +6,10 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "wbwam/config.hpp"
 #include "wbwam/io/detail/safetensors_dtype.hpp"
@@ -120,7 +119,8 @@ inline parsed_header parse_header(const unsigned char* bytes, std::uint64_t size
       const std::uint64_t e = json_uint(d, name, "every shape entry");
       if (e != 0 && numel > std::numeric_limits<std::uint64_t>::max() / e) overflow = true;
       numel *= e;
-      t.shape.push_back(static_cast<std::int64_t>(std::min<std::uint64_t>(e, std::numeric_limits<std::int64_t>::max())));
+      t.shape.push_back(
+          static_cast<std::int64_t>(std::min<std::uint64_t>(e, std::numeric_limits<std::int64_t>::max())));
     }
     const std::uint64_t esize = dtype_size(t.type);
     WBWAM_CHECK(!overflow && numel <= buffer / esize + 1, "safetensors: tensor '", name, "': shape ", js.dump(),
@@ -130,17 +130,16 @@ inline parsed_header parse_header(const unsigned char* bytes, std::uint64_t size
                 "': expected data_offsets to be [begin, end], got ", jo.dump());
     t.begin = json_uint(jo[0], name, "data_offsets[0]");
     t.end = json_uint(jo[1], name, "data_offsets[1]");
-    WBWAM_CHECK(t.begin <= t.end && t.end <= buffer, "safetensors: tensor '", name, "': data_offsets [", t.begin,
-                ", ", t.end, "] out of range of the ", buffer, "-byte data buffer");
+    WBWAM_CHECK(t.begin <= t.end && t.end <= buffer, "safetensors: tensor '", name, "': data_offsets [", t.begin, ", ",
+                t.end, "] out of range of the ", buffer, "-byte data buffer");
     WBWAM_CHECK(t.end - t.begin == numel * esize, "safetensors: tensor '", name, "': data_offsets span ",
                 t.end - t.begin, " bytes but shape ", js.dump(), " of ", dname, " needs ", numel * esize);
     out.tensors.push_back(std::move(t));
   }
 
   // The byte buffer must be covered exactly: no overlap, no hole, nothing left over.
-  std::sort(out.tensors.begin(), out.tensors.end(), [](const auto& a, const auto& b) {
-    return a.begin != b.begin ? a.begin < b.begin : a.end < b.end;
-  });
+  std::sort(out.tensors.begin(), out.tensors.end(),
+            [](const auto& a, const auto& b) { return a.begin != b.begin ? a.begin < b.begin : a.end < b.end; });
   std::uint64_t pos = 0;
   const safetensors_tensor* prev = nullptr;
   for (const auto& t : out.tensors) {

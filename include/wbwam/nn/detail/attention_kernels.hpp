@@ -36,8 +36,15 @@ void masked_softmax_row(Row row, const MaskRow* mask_row) {
 /// out_h = softmax(scale · q_h k_hᵀ, mask) v_h for every head h. `probs` [heads·Sq, Sk] receives
 /// the attention probabilities (head h in rows [h·Sq, (h+1)·Sq)).
 template <class Scalar>
-void sdpa_forward(const cref<Scalar>& q, const cref<Scalar>& k, const cref<Scalar>& v, const mask_matrix* mask,
-                  index_t heads, index_t head_dim, Scalar scale, matrix<Scalar>& probs, mref<Scalar>& out) {
+void sdpa_forward(const cref<Scalar>& q,
+                  const cref<Scalar>& k,
+                  const cref<Scalar>& v,
+                  const mask_matrix* mask,
+                  index_t heads,
+                  index_t head_dim,
+                  Scalar scale,
+                  matrix<Scalar>& probs,
+                  mref<Scalar>& out) {
   const index_t sq = q.rows(), sk = k.rows();
   ensure_shape(probs, heads * sq, sk);
   for (index_t h = 0; h < heads; ++h) {
@@ -59,9 +66,19 @@ void sdpa_forward(const cref<Scalar>& q, const cref<Scalar>& k, const cref<Scala
 /// dV_h = P_hᵀ dO_h, dP_h = dO_h V_hᵀ, dS_h = P_h ⊙ (dP_h − rowsum(dP_h ⊙ P_h)),
 /// dQ_h = scale · dS_h K_h, dK_h = scale · dS_hᵀ Q_h. Masked entries have P = 0 and so get no gradient.
 template <class Scalar>
-void sdpa_backward(const cref<Scalar>& q, const cref<Scalar>& k, const cref<Scalar>& v, const matrix<Scalar>& probs,
-                   const cref<Scalar>& dout, index_t heads, index_t head_dim, Scalar scale, matrix<Scalar>& dp,
-                   vector<Scalar>& rowdot, mref<Scalar>& dq, mref<Scalar>& dk, mref<Scalar>& dv) {
+void sdpa_backward(const cref<Scalar>& q,
+                   const cref<Scalar>& k,
+                   const cref<Scalar>& v,
+                   const matrix<Scalar>& probs,
+                   const cref<Scalar>& dout,
+                   index_t heads,
+                   index_t head_dim,
+                   Scalar scale,
+                   matrix<Scalar>& dp,
+                   vector<Scalar>& rowdot,
+                   mref<Scalar>& dq,
+                   mref<Scalar>& dk,
+                   mref<Scalar>& dv) {
   const index_t sq = q.rows(), sk = k.rows();
   ensure_shape(dp, sq, sk);
   ensure_size(rowdot, sq);
