@@ -179,6 +179,25 @@ TEST(Safetensors, RejectsMalformedFiles) {
   }
 }
 
+TEST(Safetensors, RejectsValuesThatOverflowTheScalar) {
+  bytes data(8);
+  const double big = 1e300;
+  std::memcpy(data.data(), &big, 8);
+  const auto file =
+      io::safetensors_file::parse(make_file(R"({"x":{"dtype":"F64","shape":[1],"data_offsets":[0,8]}})", data));
+  double as_double = 0;
+  file.copy_values(file.tensor("x"), &as_double);
+  EXPECT_EQ(as_double, 1e300);
+  parameter_registry<float> reg;
+  reg.add("x", {1});
+  try {
+    io::load_safetensors(file, reg);
+    ADD_FAILURE() << "accepted 1e300 into float";
+  } catch (const wbwam::error& e) {
+    EXPECT_NE(std::string(e.what()).find("tensor 'x': element 0"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Safetensors, LoadChecksTheRegistryAndLeavesItUnchangedOnFailure) {
   const std::string hdr =
       R"({"w":{"dtype":"F32","shape":[2,1],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}})";

@@ -18,8 +18,10 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "wbwam/io/detail/safetensors_parse.hpp"
@@ -82,6 +84,9 @@ class safetensors_file {
       const double v = detail::load_element(p, t.type, i);
       WBWAM_CHECK(std::isfinite(v), "safetensors: tensor '", t.name, "': element ", i, " is ", v,
                   " (expected finite values)");
+      if constexpr (std::is_floating_point_v<Scalar>)  // checked before the cast (out of range is UB)
+        WBWAM_CHECK(std::abs(v) <= static_cast<double>(std::numeric_limits<Scalar>::max()), "safetensors: tensor '",
+                    t.name, "': element ", i, " = ", v, " overflows the model's scalar type");
       dst[i] = static_cast<Scalar>(v);
     }
   }
