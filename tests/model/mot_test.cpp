@@ -199,6 +199,27 @@ TEST(Mot, CachedFastPathEqualsJointForward) {
   EXPECT_LT(fast_path_error<float>(83, c, video_grid{3, 3, 3}, 8), 1e-5);
 }
 
+TEST(Mot, NoVideoModeIgnoresTheVideo) {
+  nn::parameter_registry<double> reg;
+  const auto cfg = tiny_config();
+  mot<double> net(reg, cfg);
+  pcg32 g(85);
+  net.init_default(g);
+  randomize(reg, g, 0.3);
+  sample<double> s(cfg, g, video_grid{2, 2, 2}, 3, 2, action_video_access::none);
+  typename mot<double>::workspace ws, wc, wa;
+  mat yv(8, cfg.latent_channels), ya(3, cfg.action_channels), yfast(3, cfg.action_channels);
+  action_cache<double> cache;
+  net.prefill_no_video(wc, cache, s.text, s.proprio);
+  EXPECT_EQ(cache.layers[0].length(), 0);
+  for (int trial = 0; trial < 2; ++trial) {
+    net.forward(ws, s.inputs(640.0, 310.0), yv, ya);
+    net.action_step(wa, cache, s.action, 310.0, nullptr, yfast);
+    EXPECT_LT((ya - yfast).cwiseAbs().maxCoeff(), 1e-12 * ya.cwiseAbs().maxCoeff());
+    s.video = test::random_matrix(g, 8, cfg.latent_channels, 4.0);  // a different video: same actions
+  }
+}
+
 TEST(Mot, RejectsBadInputs) {
   nn::parameter_registry<double> reg;
   const auto cfg = tiny_config();

@@ -239,6 +239,19 @@ class mot {
     cache.context = ws.ctx_a;
   }
 
+  /// The no-video mode: a cache with no video K/V (every layer empty) and the action context, so that
+  /// `action_step` attends to the actions alone. Equals the action rows of the joint forward with
+  /// action_video_access::none, whatever the video input.
+  void prefill_no_video(workspace& ws, action_cache<Scalar>& cache, cref<Scalar> text, cref<Scalar> proprio) const {
+    embed_context(ws, text, proprio);
+    cache.layers.resize(video_.size());
+    for (auto& kv : cache.layers) {
+      kv.k.resize(0, inner_dim());
+      kv.v.resize(0, inner_dim());
+    }
+    cache.context = ws.ctx_a;
+  }
+
   /// Fast path, once per denoising step: the action expert alone, its queries attending to
   /// [cached frame-0 K/V ; own K/V] (mask [T, C + T] or nullptr = all). Equals the action rows of
   /// the joint forward with action_video_access::first_frame (tested to 1e-5 in float).
