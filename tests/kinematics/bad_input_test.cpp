@@ -4,6 +4,7 @@
 
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "kinematics_test_support.hpp"
 #include "wbwam/robots/g1.hpp"
@@ -58,6 +59,10 @@ TEST(KinematicsBadInput, UnknownFrameNames) {
   const std::string_view names[] = {"torso_link", "nose_link"};
   msg = error_of([&] { wbwam::frame_selection sel(model, names); });
   EXPECT_MESSAGE(msg, "unknown frame 'nose_link'");
+  const std::vector<std::string> owned{"torso_link", "left_hand_palm_link"};
+  EXPECT_MESSAGE(error_of([&] { wbwam::frame_selection sel(model, owned); }), "unknown frame 'left_hand_palm_link'");
+  const std::vector<std::string> good{"left_knee_link"};
+  EXPECT_EQ(wbwam::frame_selection(model, good).ids()[0], model.frame_id("left_knee_link"));
   static_assert(wbwam::robots::g1<double>::frame_index("nose_link") == -1);
 }
 

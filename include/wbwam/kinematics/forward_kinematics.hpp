@@ -8,6 +8,7 @@
 #include <cmath>
 #include <type_traits>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -56,6 +57,8 @@ class frame_selection {
  public:
   template <KinematicModel Model>
   frame_selection(const Model& model, std::span<const std::string_view> names);
+  template <KinematicModel Model>
+  frame_selection(const Model& model, std::span<const std::string> names);
   template <KinematicModel Model>
   frame_selection(const Model& model, std::span<const int> frame_ids);
   std::span<const int> ids() const { return ids_; }

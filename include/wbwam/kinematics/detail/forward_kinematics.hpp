@@ -278,4 +278,11 @@ frame_selection::frame_selection(const Model& model, std::span<const std::string
     for (int b = model.frame_body(f); b >= 0; b = model.parent(b)) bodies_[std::size_t(b)] = 1;
 }
 
+template <KinematicModel Model>
+frame_selection::frame_selection(const Model& model, std::span<const std::string> names) : bodies_(std::size_t(model.nq()), 0) {
+  for (const std::string& n : names) ids_.push_back(model.frame_id(n));
+  for (int f : ids_)
+    for (int b = model.frame_body(f); b >= 0; b = model.parent(b)) bodies_[std::size_t(b)] = 1;
+}
+
 }  // namespace wbwam
