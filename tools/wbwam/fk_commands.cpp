@@ -13,7 +13,7 @@
 #include "wbwam/layout/joint_order.hpp"
 #include "wbwam/robots/g1.hpp"
 
-#if __has_include(<urdf_parser/urdf_parser.h>)
+#ifdef WBWAM_HAS_URDF  // defined by the wbwam::urdf target
 #include "wbwam/io/urdf.hpp"
 #define WBWAM_FK_CLI_URDF 1
 #endif

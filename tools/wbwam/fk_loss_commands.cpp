@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `wbwam fk-loss --input FILE.json [--urdf PATH] [--no-gradient]`: the WB-WAM FK loss, its metrics
 // and dloss/dv̂ for a batch stored in JSON (schema: docs/fk_loss.md).
-#if __has_include(<nlohmann/json.hpp>)
+#ifdef WBWAM_HAS_JSON  // defined by the wbwam::json target
 
 #include <cmath>
 #include <cstdint>
@@ -16,7 +16,7 @@
 #include "wbwam/config.hpp"
 #include "wbwam/kinematics/fk_loss.hpp"
 #include "wbwam/robots/g1_29dof_rev_1_0.hpp"
-#if __has_include(<urdf_parser/urdf_parser.h>)
+#ifdef WBWAM_HAS_URDF  // defined by the wbwam::urdf target
 #include "wbwam/io/urdf.hpp"
 #define WBWAM_FK_LOSS_CLI_URDF 1
 #endif
