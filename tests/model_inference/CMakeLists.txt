@@ -1,0 +1,2 @@
+# SPDX-License-Identifier: BSD-3-Clause
+wbwam_add_test(test_model_encoders SOURCES encoders_test.cpp)
