@@ -1,2 +1,3 @@
 # SPDX-License-Identifier: BSD-3-Clause
 wbwam_add_test(test_model_encoders SOURCES encoders_test.cpp)
+wbwam_add_test(test_model_inference SOURCES inference_test.cpp)
