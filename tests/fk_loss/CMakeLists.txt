@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 if(TARGET wbwam::urdf)
   wbwam_add_test(fk_loss_test SOURCES fk_loss_test.cpp LIBS wbwam::urdf)
-  wbwam_add_test(fk_loss_no_alloc_test SOURCES fk_loss_no_alloc_test.cpp LIBS wbwam::urdf)
+  wbwam_add_test(fk_loss_no_alloc_test SOURCES fk_loss_no_alloc_test.cpp LIBS wbwam::urdf wbwam_test_alloc_counter)
   # `wbwam fk-loss`: the CLI's output (compile-time G1) against the library on the runtime model
   # built from the URDF, on a batch with masked, clipped and padded entries.
   if(TARGET wbwam_cli AND TARGET wbwam::json)

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // fk_loss_value_and_gradient allocates nothing once the model and the workspace exist: the global
-// operator new is counted in this test binary, for the compile-time G1 (lane path) and the
+// operator new is counted (tests/support/alloc_counter), for the compile-time G1 (lane path) and the
 // runtime model (scalar path).
 #include <gtest/gtest.h>
 
@@ -10,28 +10,11 @@
 #include <new>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "wbwam/core/random.hpp"
 #include "wbwam/io/urdf.hpp"
 #include "wbwam/kinematics/fk_loss.hpp"
 #include "wbwam/robots/g1_29dof_rev_1_0.hpp"
-
-// The replacement operator new/delete below pair malloc with free; GCC cannot see that they are
-// the replacements and warns about a mismatch at every inlined new/delete.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-
-namespace {
-std::atomic<long> allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  ++allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 
@@ -55,10 +38,10 @@ void expect_no_allocation(const Model& model) {
   step_pad[3] = 1;
   wbwam::fk_loss_batch<double> batch{B, T, D, v.data(), y.data(), sigma.data(), target.data(), dim_pad.data(),
                                      step_pad.data(), w.data(), nullptr};
-  const long before = allocations.load();
+  const long before = wbwam::test::allocation_count();
   const auto r = wbwam::fk_loss_value_and_gradient(loss, data, batch, grad.data());
   const auto r2 = wbwam::fk_loss_value_and_gradient(loss, data, batch, nullptr);
-  const long after = allocations.load();
+  const long after = wbwam::test::allocation_count();
   EXPECT_EQ(after - before, 0);
   EXPECT_GT(r.loss, 0.0);
   EXPECT_EQ(r.loss, r2.loss);
@@ -72,11 +55,11 @@ TEST(FkLossNoAlloc, RuntimeModel) {
 }
 
 TEST(FkLossNoAlloc, TheCounterWorks) {
-  const long before = allocations.load();
+  const long before = wbwam::test::allocation_count();
   std::vector<int> v(10);
   v[3] = 1;
   EXPECT_EQ(v[3], 1);
-  EXPECT_GE(allocations.load() - before, 1);
+  EXPECT_GE(wbwam::test::allocation_count() - before, 1);
 }
 
 }  // namespace

@@ -4,7 +4,7 @@ wbwam_add_test(test_flow_samplers SOURCES time_sampler_test.cpp)
 wbwam_add_test(test_flow_weights_schedules SOURCES weight_schedule_test.cpp)
 wbwam_add_test(test_flow_solvers SOURCES solver_test.cpp)
 wbwam_add_test(test_flow_integrate SOURCES integrate_test.cpp)
-wbwam_add_test(test_flow_no_alloc SOURCES no_alloc_test.cpp)
+wbwam_add_test(test_flow_no_alloc SOURCES no_alloc_test.cpp LIBS wbwam_test_alloc_counter)
 
 # The CLI's JSON checked against the library by a small checker that runs the built `wbwam`.
 if(TARGET wbwam_cli)

@@ -22,35 +22,9 @@ std::atomic<long> eigen_assert_failures{0};
 
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
+#include "alloc_counter.hpp"
 #include "wbwam/flow/integrate.hpp"
 
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
-
-// Replacement operator new/delete pairs backed by malloc/free: matched by construction, but GCC's
-// -Wmismatched-new-delete cannot see that through the replacement, so it is silenced here only.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t n) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
 
 namespace {
 
@@ -71,19 +45,19 @@ template <class Fn>
 long allocations_after_warm_up(Fn&& fn) {
   fn();
   Eigen::internal::set_is_malloc_allowed(false);
-  const long before = allocations.load() + eigen_assert_failures.load();
+  const long before = wbwam::test::allocation_count() + eigen_assert_failures.load();
   fn();
-  const long after = allocations.load() + eigen_assert_failures.load();
+  const long after = wbwam::test::allocation_count() + eigen_assert_failures.load();
   Eigen::internal::set_is_malloc_allowed(true);
   return after - before;
 }
 
 TEST(no_alloc, both_counters_are_live) {
   // Both counters work in this binary, so a zero below means something.
-  const long before = allocations.load();
+  const long before = wbwam::test::allocation_count();
   auto* p = new std::vector<double>(10);
   delete p;
-  EXPECT_GE(allocations.load() - before, 1);
+  EXPECT_GE(wbwam::test::allocation_count() - before, 1);
   EXPECT_EQ(allocations_after_warm_up([] {
               Eigen::VectorXd v(100);
               v.setZero();

@@ -4,7 +4,7 @@
 
 wbwam_add_test(test_kinematics_core SOURCES reference_values_test.cpp scalar_types_test.cpp bad_input_test.cpp wrist_mount_test.cpp)
 wbwam_add_test(test_kinematics_jacobian SOURCES jacobian_test.cpp)
-wbwam_add_test(test_kinematics_no_malloc SOURCES no_malloc_test.cpp alloc_counter.cpp)
+wbwam_add_test(test_kinematics_no_malloc SOURCES no_malloc_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_kinematics_batch SOURCES batch_test.cpp)
 
 if(TARGET wbwam::urdf AND TARGET wbwam_urdf2hpp)

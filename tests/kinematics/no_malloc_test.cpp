@@ -8,24 +8,22 @@
 #include <Eigen/Core>
 #include <unsupported/Eigen/AutoDiff>
 
+#include "alloc_counter.hpp"
 #include "kinematics_test_support.hpp"
 #include "wbwam/kinematics/batch.hpp"
 #include "wbwam/robots/g1.hpp"
 #include "wbwam/robots/wuji_hand_right.hpp"
-
-// Defined with the replacement global operator new in alloc_counter.cpp.
-long operator_new_calls();
 
 namespace {
 
 // Runs `f` with Eigen's malloc guard on and returns how many operator-new calls it made.
 template <class F>
 long allocations_during(F&& f) {
-  const long before = operator_new_calls();
+  const long before = wbwam::test::allocation_count();
   Eigen::internal::set_is_malloc_allowed(false);
   f();
   Eigen::internal::set_is_malloc_allowed(true);
-  return operator_new_calls() - before;
+  return wbwam::test::allocation_count() - before;
 }
 
 TEST(KinematicsNoMalloc, CountingWorks) {

@@ -16,42 +16,13 @@
 #include <vector>
 
 #include "../normalize/test_support.hpp"
+#include "alloc_counter.hpp"
 #include "masking_support.hpp"
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/backend/plain.hpp"
 #include "wbwam/masking.hpp"
 #include "wbwam/normalize/normalizer.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-void* counted(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* counted_aligned(std::size_t n, std::align_val_t a) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t al = static_cast<std::size_t>(a);
-  if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t n) { return counted(n); }
-void* operator new[](std::size_t n) { return counted(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return std::malloc(n == 0 ? 1 : n); }
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return std::malloc(n == 0 ? 1 : n); }
-void* operator new(std::size_t n, std::align_val_t a) { return counted_aligned(n, a); }
-void* operator new[](std::size_t n, std::align_val_t a) { return counted_aligned(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace {
 using namespace wbwam;
@@ -60,21 +31,21 @@ using namespace wbwam;
 template <class F>
 long allocations_in(F&& body, int reps = 3) {
   body();
-  g_allocations = 0;
   Eigen::internal::set_is_malloc_allowed(false);
-  g_counting = true;
-  for (int i = 0; i < reps; ++i) body();
-  g_counting = false;
+  const long n = wbwam::test::allocations_during([&] {
+    for (int i = 0; i < reps; ++i) body();
+  });
   Eigen::internal::set_is_malloc_allowed(true);
-  return g_allocations.load();
+  return n;
 }
 
 TEST(NoAlloc, DetectorWorks) {
+  // Direct calls of the replaceable operator (a new-expression may legally be elided).
   const long n = allocations_in([] {
-    std::vector<int>* v = new std::vector<int>(3);
-    delete v;
+    void* p = ::operator new(24);
+    ::operator delete(p);
   });
-  EXPECT_EQ(n, 3 * 2);  // the vector and its buffer, per repetition
+  EXPECT_EQ(n, 3);  // one per repetition
 }
 
 TEST(NoAllocDeathTest, EigenDetectorIsArmed) {
