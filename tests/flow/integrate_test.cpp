@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // integrate / integrate_lockstep: transport of a Gaussian mixture, backends and scalars agree,
 // masks, the lock-step schedule pairing and hook, and every rejection.
+#include "error_of.hpp"
 #include "wbwam/flow/integrate.hpp"
 
 #include <gtest/gtest.h>
@@ -23,15 +24,7 @@ using E = wbwam::eigen_backend<double>;
 using P = wbwam::plain_backend<double>;
 using wbwam::shape3;
 
-template <class Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const wbwam::error& e) {
-    return e.what();
-  }
-  return "";
-}
+using wbwam::test::error_of;
 
 TEST(integrate, transports_noise_to_a_gaussian_mixture) {
   // Data: 0.3 N(-2, 0.3^2) + 0.7 N(1.5, 0.5^2). Its exact marginal velocity moves N(0, 1) noise onto it.
@@ -285,8 +278,7 @@ TEST(integrate, rejects_bad_input_with_expected_and_got) {
   EXPECT_NE(m.find("expected a finite state x on entry, got NaN or inf"), std::string::npos) << m;
   // Huge but finite values (their sum overflows) are accepted: the finite check is exact.
   x.data.setConstant(6e307);  // 6 entries sum to 3.6e308 = inf; one Euler step doubles them to 1.2e308
-  EXPECT_EQ(error_of([&] { wbwam::integrate(field, wbwam::shifted_schedule(1), wbwam::euler{}, ws, E::view_of(x)); }),
-            "");
+  EXPECT_NO_THROW(wbwam::integrate(field, wbwam::shifted_schedule(1), wbwam::euler{}, ws, E::view_of(x)));
   x.data.setZero();
   E::fill(E::view_of(mask), 1.0);
   mask.data(1, 2) = 0.5;

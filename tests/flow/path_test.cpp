@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The linear path y_sigma = (1 - sigma) y0 + sigma eps and its target u = eps - y0 (flow-matching.md b.1).
+#include "error_of.hpp"
 #include "wbwam/flow/path.hpp"
 
 #include <gtest/gtest.h>
@@ -143,15 +144,7 @@ TEST(linear_path, autodiff_derivatives_are_one_minus_sigma_and_sigma) {
 }
 
 // Bad input: every rejection is a wbwam::error whose message says what was expected and what came.
-template <class Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const wbwam::error& e) {
-    return e.what();
-  }
-  return "";
-}
+using wbwam::test::error_of;
 
 TEST(linear_path, rejects_bad_input_with_expected_and_got) {
   using B = wbwam::eigen_backend<double>;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Time samplers against their analytic CDFs (Kolmogorov–Smirnov), ranges, conventions, pairs.
+#include "error_of.hpp"
 #include "wbwam/flow/time_sampler.hpp"
 
 #include <gtest/gtest.h>
@@ -187,15 +188,7 @@ TEST(time_sampler, same_seed_same_times) {
   EXPECT_NE(draw(wbwam::shifted_uniform_sampler(), 77, 100), draw(wbwam::shifted_uniform_sampler(), 78, 100));
 }
 
-template <class Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const wbwam::error& e) {
-    return e.what();
-  }
-  return "";
-}
+using wbwam::test::error_of;
 
 TEST(time_sampler, rejects_bad_parameters) {
   const double nan = std::numeric_limits<double>::quiet_NaN();

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "error_of.hpp"
 #include "wbwam/flow/loss_weight.hpp"
 #include "wbwam/flow/schedule.hpp"
 
@@ -15,15 +16,7 @@ namespace {
 
 using wbwam::sigma_time;
 
-template <class Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const wbwam::error& e) {
-    return e.what();
-  }
-  return "";
-}
+using wbwam::test::error_of;
 
 // --- loss weight -------------------------------------------------------------------------------
 

@@ -6,21 +6,14 @@
 #include <string>
 #include <vector>
 
+#include "error_of.hpp"
 #include "kinematics_test_support.hpp"
 #include "wbwam/robots/g1.hpp"
 #include "wbwam/robots/wuji_hand_right.hpp"
 
 namespace {
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const wbwam::error& e) {
-    return e.what();
-  }
-  return "<no wbwam::error thrown>";
-}
+using wbwam::test::error_of;
 
 // The message contains `part`; on failure the whole message is printed.
 #define EXPECT_MESSAGE(message, part)                                                \
