@@ -3,7 +3,10 @@
 // default-constructed) and random configurations within limits from a seeded wbwam::pcg32.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cmath>
+#include <string>
 #include <limits>
 #include <ostream>
 
@@ -51,6 +54,37 @@ Eigen::VectorXd random_configuration(const M& model, G& g) {
 /// ‖R − R_ref‖_max and ‖p − p_ref‖_max.
 inline double max_abs_diff(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) { return (a - b).cwiseAbs().maxCoeff(); }
 inline double max_abs_diff(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return (a - b).cwiseAbs().maxCoeff(); }
+
+
+/// One row of a robot-models.md §9 table: a frame's position and quaternion (w, x, y, z) in the root frame.
+struct ref_pose {
+  const char* frame;
+  double x, y, z, qw, qx, qy, qz;
+};
+
+/// The tables print 6 decimals: half a unit of the last digit of rounding, plus 1e-6.
+inline constexpr double ref_pose_tolerance = 1e-6 + 0.5e-6;
+
+/// FK of `model` with every joint at `q_all` reproduces each row of `table`.
+template <class Model, std::size_t N>
+void expect_poses(const Model& model, double q_all, const ref_pose (&table)[N], const std::string& what) {
+  typename Model::data_type data(model);
+  const Eigen::VectorXd q = Eigen::VectorXd::Constant(model.nq(), q_all);
+  wbwam::forward_kinematics(model, data, q);
+  for (const ref_pose& r : table) {
+    SCOPED_TRACE(what + " frame " + r.frame);
+    const wbwam::transform<double>& X = wbwam::frame_pose(model, data, model.frame_id(r.frame));
+    const Eigen::Vector4d quat = wbwam::rotation_to_quaternion_wxyz(X.R);
+    constexpr double tol = ref_pose_tolerance;
+    EXPECT_NEAR(X.p(0), r.x, tol);
+    EXPECT_NEAR(X.p(1), r.y, tol);
+    EXPECT_NEAR(X.p(2), r.z, tol);
+    EXPECT_NEAR(quat(0), r.qw, tol);
+    EXPECT_NEAR(quat(1), r.qx, tol);
+    EXPECT_NEAR(quat(2), r.qy, tol);
+    EXPECT_NEAR(quat(3), r.qz, tol);
+  }
+}
 
 }  // namespace kin_test
 

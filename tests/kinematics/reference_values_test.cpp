@@ -14,14 +14,8 @@
 #include "wbwam/robots/wuji_hand_right.hpp"
 
 namespace {
-
-struct ref_pose {
-  const char* frame;
-  double x, y, z, qw, qx, qy, qz;
-};
-
-// Printed to 6 decimals: half a unit of the last digit of rounding, plus 1e-6.
-constexpr double tol = 1e-6 + 0.5e-6;
+using kin_test::expect_poses;
+using kin_test::ref_pose;
 
 // robot-models.md §9: G1 g1_29dof_rev_1_0.urdf, q = 0
 const ref_pose g1_rev_1_0_q0[] = {
@@ -99,24 +93,6 @@ const ref_pose wuji_left_q02[] = {
     {"left_finger5_tip_link", 0.027133, 0.067004, 0.166486, 0.942470, -0.168142, 0.262184, -0.121402},
 };
 
-template <class Model, std::size_t N>
-void expect_poses(const Model& model, double q_all, const ref_pose (&table)[N], const std::string& what) {
-  typename Model::data_type data(model);
-  const Eigen::VectorXd q = Eigen::VectorXd::Constant(model.nq(), q_all);
-  wbwam::forward_kinematics(model, data, q);
-  for (const ref_pose& r : table) {
-    SCOPED_TRACE(what + " frame " + r.frame);
-    const wbwam::transform<double>& X = wbwam::frame_pose(model, data, model.frame_id(r.frame));
-    EXPECT_NEAR(X.p(0), r.x, tol);
-    EXPECT_NEAR(X.p(1), r.y, tol);
-    EXPECT_NEAR(X.p(2), r.z, tol);
-    const Eigen::Vector4d quat = wbwam::rotation_to_quaternion_wxyz(X.R);
-    EXPECT_NEAR(quat(0), r.qw, tol);
-    EXPECT_NEAR(quat(1), r.qx, tol);
-    EXPECT_NEAR(quat(2), r.qy, tol);
-    EXPECT_NEAR(quat(3), r.qz, tol);
-  }
-}
 
 TEST(KinematicsReference, G1Rev10AtZero) { expect_poses(wbwam::robots::g1<double>(), 0.0, g1_rev_1_0_q0, "g1 q=0"); }
 TEST(KinematicsReference, G1Rev10AtPointOne) { expect_poses(wbwam::robots::g1<double>(), 0.1, g1_rev_1_0_q01, "g1 q=0.1"); }

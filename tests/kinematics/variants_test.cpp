@@ -13,13 +13,8 @@
 #include "wbwam/robots/g1_29dof_mode_15.hpp"
 
 namespace {
-
-struct ref_pose {
-  const char* frame;
-  double x, y, z, qw, qx, qy, qz;
-};
-
-constexpr double tol = 1e-6 + 0.5e-6;
+using kin_test::expect_poses;
+using kin_test::ref_pose;
 
 // robot-models.md §9: G1 g1_29dof.urdf (deprecated mode 2), q = 0
 const ref_pose g1_mode2_q0[] = {
@@ -81,28 +76,10 @@ const ref_pose g1_mode_15_q0[] = {
     {"imu_in_torso", -0.043554, -0.002240, 0.191920, 1.000000, 0.000000, 0.000000, 0.000000},
 };
 
-template <class Model, std::size_t N>
-void expect_poses(const Model& model, double q_all, const ref_pose (&table)[N]) {
-  typename Model::data_type data(model);
-  const Eigen::VectorXd q = Eigen::VectorXd::Constant(model.nq(), q_all);
-  wbwam::forward_kinematics(model, data, q);
-  for (const ref_pose& r : table) {
-    SCOPED_TRACE(std::string(model.name()) + " frame " + r.frame);
-    const wbwam::transform<double>& X = data.X_root_frame[std::size_t(model.frame_id(r.frame))];
-    const Eigen::Vector4d quat = wbwam::rotation_to_quaternion_wxyz(X.R);
-    EXPECT_NEAR(X.p(0), r.x, tol);
-    EXPECT_NEAR(X.p(1), r.y, tol);
-    EXPECT_NEAR(X.p(2), r.z, tol);
-    EXPECT_NEAR(quat(0), r.qw, tol);
-    EXPECT_NEAR(quat(1), r.qx, tol);
-    EXPECT_NEAR(quat(2), r.qy, tol);
-    EXPECT_NEAR(quat(3), r.qz, tol);
-  }
-}
 
-TEST(KinematicsVariants, Mode15AtZero) { expect_poses(wbwam::robots::g1_29dof_mode_15<double>(), 0.0, g1_mode_15_q0); }
-TEST(KinematicsVariants, Mode2AtZero) { expect_poses(wbwam::robots::g1_29dof<double>(), 0.0, g1_mode2_q0); }
-TEST(KinematicsVariants, Mode2AtPointOne) { expect_poses(wbwam::robots::g1_29dof<double>(), 0.1, g1_mode2_q01); }
+TEST(KinematicsVariants, Mode15AtZero) { expect_poses(wbwam::robots::g1_29dof_mode_15<double>(), 0.0, g1_mode_15_q0, "g1_29dof_mode_15"); }
+TEST(KinematicsVariants, Mode2AtZero) { expect_poses(wbwam::robots::g1_29dof<double>(), 0.0, g1_mode2_q0, "g1_29dof"); }
+TEST(KinematicsVariants, Mode2AtPointOne) { expect_poses(wbwam::robots::g1_29dof<double>(), 0.1, g1_mode2_q01, "g1_29dof"); }
 
 // The waist-locked file has the same origins as rev_1_0 with waist roll/pitch fixed: its FK at any
 // 27-joint q equals the default model's with those two joints at 0. The two waist links and the
