@@ -2,11 +2,15 @@
 // The WB-WAM training step of the MoT: joint video + action flow matching (b.1, b.3).
 #pragma once
 
+#include <cstdint>
 #include <span>
+#include <type_traits>
+#include <vector>
 
 #include "wbwam/core/random.hpp"
 #include "wbwam/flow/loss_weight.hpp"
 #include "wbwam/flow/time_sampler.hpp"
+#include "wbwam/kinematics/fk_loss.hpp"
 #include "wbwam/model/mot.hpp"
 
 namespace wbwam::model {
@@ -25,6 +29,7 @@ struct training_sample {
 
 struct training_loss {
   double total = 0, video = 0, action = 0;
+  double fk = 0;  ///< the FK-loss term (already including fk_loss_parameters::weight); 0 when off
 };
 
 struct training_config {
@@ -40,24 +45,91 @@ struct training_workspace {
   mask_matrix mask;
 };
 
-/// The reference loss (Fast-WAM `training_loss`, WB-WAM `wbwam.py`), per sample b, in this draw order
-/// from `g`: σ_v, σ_a (the samplers), the mask choice (only when has_video), ε_v (row-major), ε_a.
-///   y_v = (1 − σ_v) x₀ + σ_v ε_v with frame 0 kept clean (t = 0 there),  u_v = ε_v − x₀
-///   y_a = (1 − σ_a) a₀ + σ_a ε_a,  u_a = ε_a − a₀, with y_a, a₀ (so u_a) zero-filled where masked
-///   L_v(b) = w(σ_v) · mean over frames ≥ 1 of (v̂_v − u_v)²   (0 without video)
-///   L_a(b) = w(σ_a) · mean over the full [T, A] tensor of (v̂_a − u_a)²
-///   L = λ_v · mean_b L_v(b) + λ_a · mean_b L_a(b)
-/// Runs forward and backward per sample, ADDING ∂L/∂θ into the registry's gradients (call
-/// zero_grad before). Returns the loss.
-template <class Scalar, TimeSampler SV, TimeSampler SA, LossWeight W, std::uniform_random_bit_generator G>
-training_loss mot_training_step(const mot<Scalar>& net,
-                                training_workspace<Scalar>& ws,
-                                std::span<const training_sample<Scalar>> batch,
-                                const SV& video_sampler,
-                                const SA& action_sampler,
-                                const W& weight,
-                                G& g,
-                                const training_config& cfg = {}) {
+/// The optional Stage III FK-loss term of the step (kinematics/fk_loss.hpp). Per sample b it evaluates
+/// the FK loss on x̂₀ = y_σ − σ_a·v̂_a (σ_a, y_a and w(σ_a) of the step; dims masked by
+/// `action_mask` count as padded) against `targets[b]`, the clean body joints [T, 29], UN-normalized,
+/// IsaacLab order. The term added to the loss is λ_fk · FK loss of the batch (whose own
+/// `fk_loss_parameters::weight`, default 0.05, stays inside it); its gradient flows into v̂_a and from
+/// there into every parameter. The buffers are reused (no allocation after warm-up at fixed shapes).
+template <KinematicModel Model, class Scalar>
+struct training_fk_term {
+  using fk_scalar = typename Model::scalar_type;
+  const fk_loss_model<Model>* loss = nullptr;  ///< the constant part (model, normalizer, parameters)
+  fk_loss_data<Model>* data = nullptr;         ///< its workspace, sized for batch >= 1 and horizon >= T
+  std::span<const cref<Scalar>> targets;       ///< one [T, 29] per training sample
+  double lambda = 1.0;                         ///< λ_fk
+  std::vector<fk_scalar> v_hat, y_sigma, target, grad;
+  std::vector<std::uint8_t> dim_pad, step_pad;
+};
+
+namespace detail {
+
+/// No FK term.
+struct no_fk_term {};
+
+template <class T>
+inline constexpr bool is_fk_term = !std::is_same_v<T, no_fk_term>;
+
+/// FK loss of one sample (a batch of 1); adds λ_fk · scale · ∂FK/∂v̂ into `da`. Returns the FK loss.
+template <KinematicModel Model, class Scalar>
+double fk_sample_term(training_fk_term<Model, Scalar>& fk,
+                      const training_sample<Scalar>& s,
+                      const cref<Scalar>& target,
+                      const matrix<Scalar>& va,
+                      const matrix<Scalar>& ya,
+                      double sigma,
+                      double w_sigma,
+                      matrix<Scalar>& da,
+                      double scale) {
+  using F = typename Model::scalar_type;
+  const index_t t = va.rows(), d = va.cols();
+  nn::detail::check_shape(target, t, index_t(g1::body_dof), "mot_training_step fk target");
+  const auto n = static_cast<std::size_t>(t * d);
+  fk.v_hat.resize(n);
+  fk.y_sigma.resize(n);
+  fk.grad.resize(n);
+  fk.dim_pad.resize(n);
+  fk.step_pad.assign(static_cast<std::size_t>(t), 0);
+  fk.target.resize(static_cast<std::size_t>(t * index_t(g1::body_dof)));
+  for (index_t r = 0; r < t; ++r) {
+    for (index_t c = 0; c < d; ++c) {
+      const auto i = static_cast<std::size_t>(r * d + c);
+      fk.v_hat[i] = static_cast<F>(va(r, c));
+      fk.y_sigma[i] = static_cast<F>(ya(r, c));
+      fk.dim_pad[i] = (s.action_mask.size() != 0 && s.action_mask(r, c) == Scalar(0)) ? 1 : 0;
+    }
+    for (index_t j = 0; j < index_t(g1::body_dof); ++j)
+      fk.target[static_cast<std::size_t>(r * index_t(g1::body_dof) + j)] = static_cast<F>(target(r, j));
+  }
+  const F sig = static_cast<F>(sigma), w = static_cast<F>(w_sigma);
+  fk_loss_batch<F> fb;
+  fb.batch = 1;
+  fb.horizon = t;
+  fb.dim = d;
+  fb.v_hat = fk.v_hat.data();
+  fb.y_sigma = fk.y_sigma.data();
+  fb.sigma = &sig;
+  fb.target = fk.target.data();
+  fb.action_dim_is_pad = fk.dim_pad.data();
+  fb.action_is_pad = fk.step_pad.data();
+  fb.timestep_weight = &w;
+  const auto r = fk_loss_value_and_gradient(*fk.loss, *fk.data, fb, fk.grad.data());
+  const double k = fk.lambda * scale;
+  for (index_t i = 0; i < da.size(); ++i)
+    da.data()[i] += static_cast<Scalar>(k * static_cast<double>(fk.grad[static_cast<std::size_t>(i)]));
+  return static_cast<double>(r.loss);
+}
+
+template <class Scalar, TimeSampler SV, TimeSampler SA, LossWeight W, std::uniform_random_bit_generator G, class Fk>
+training_loss mot_training_step_impl(const mot<Scalar>& net,
+                                     training_workspace<Scalar>& ws,
+                                     std::span<const training_sample<Scalar>> batch,
+                                     const SV& video_sampler,
+                                     const SA& action_sampler,
+                                     const W& weight,
+                                     G& g,
+                                     const training_config& cfg,
+                                     Fk& fk) {
   WBWAM_CHECK(!batch.empty(), "mot_training_step: expected a non-empty batch");
   const auto& c = net.config();
   const double inv_b = 1.0 / static_cast<double>(batch.size());
@@ -104,10 +176,63 @@ training_loss mot_training_step(const mot<Scalar>& net,
     ws.da = ws.va - ws.ua;
     out.action += inv_b * wa * static_cast<double>(ws.da.squaredNorm()) / na;
     ws.da *= static_cast<Scalar>(cfg.lambda_action * inv_b * wa * 2.0 / na);
+    if constexpr (is_fk_term<Fk>) {
+      const std::size_t b = static_cast<std::size_t>(&s - batch.data());
+      out.fk += inv_b * fk_sample_term(fk, s, fk.targets[b], ws.va, ws.ya, sa_sigma, wa, ws.da, inv_b);
+    }
     net.backward(ws.net, ws.dv, ws.da);
   }
   out.total = cfg.lambda_video * out.video + cfg.lambda_action * out.action;
+  if constexpr (is_fk_term<Fk>) out.total += fk.lambda * out.fk;
   return out;
+}
+
+}  // namespace detail
+
+/// The reference loss (Fast-WAM `training_loss`, WB-WAM `wbwam.py`), per sample b, in this draw order
+/// from `g`: σ_v, σ_a (the samplers), the mask choice (only when has_video), ε_v (row-major), ε_a.
+///   y_v = (1 − σ_v) x₀ + σ_v ε_v with frame 0 kept clean (t = 0 there),  u_v = ε_v − x₀
+///   y_a = (1 − σ_a) a₀ + σ_a ε_a,  u_a = ε_a − a₀, with y_a, a₀ (so u_a) zero-filled where masked
+///   L_v(b) = w(σ_v) · mean over frames ≥ 1 of (v̂_v − u_v)²   (0 without video)
+///   L_a(b) = w(σ_a) · mean over the full [T, A] tensor of (v̂_a − u_a)²
+///   L = λ_v · mean_b L_v(b) + λ_a · mean_b L_a(b)
+/// Runs forward and backward per sample, ADDING ∂L/∂θ into the registry's gradients (call
+/// zero_grad before). Returns the loss.
+template <class Scalar, TimeSampler SV, TimeSampler SA, LossWeight W, std::uniform_random_bit_generator G>
+training_loss mot_training_step(const mot<Scalar>& net,
+                                training_workspace<Scalar>& ws,
+                                std::span<const training_sample<Scalar>> batch,
+                                const SV& video_sampler,
+                                const SA& action_sampler,
+                                const W& weight,
+                                G& g,
+                                const training_config& cfg = {}) {
+  detail::no_fk_term none;
+  return detail::mot_training_step_impl(net, ws, batch, video_sampler, action_sampler, weight, g, cfg, none);
+}
+
+/// The same step plus the FK-loss term (Stage III): L += λ_fk · FK(x̂₀ of the action prediction).
+/// The random draws are the same as without it. Throws wbwam::error unless `fk` has a loss, a
+/// workspace and one [T, 29] target per sample.
+template <class Scalar,
+          TimeSampler SV,
+          TimeSampler SA,
+          LossWeight W,
+          std::uniform_random_bit_generator G,
+          KinematicModel Model>
+training_loss mot_training_step(const mot<Scalar>& net,
+                                training_workspace<Scalar>& ws,
+                                std::span<const training_sample<Scalar>> batch,
+                                const SV& video_sampler,
+                                const SA& action_sampler,
+                                const W& weight,
+                                G& g,
+                                const training_config& cfg,
+                                training_fk_term<Model, Scalar>& fk) {
+  WBWAM_CHECK(fk.loss != nullptr && fk.data != nullptr, "mot_training_step: the FK term needs a loss and a workspace");
+  WBWAM_CHECK(fk.targets.size() == batch.size(), "mot_training_step: expected ", batch.size(),
+              " FK targets (one per sample), got ", fk.targets.size());
+  return detail::mot_training_step_impl(net, ws, batch, video_sampler, action_sampler, weight, g, cfg, fk);
 }
 
 }  // namespace wbwam::model

@@ -1,0 +1,211 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The Stage III FK-loss term of the MoT training step: the total gradient against central
+// differences of the total loss, the term's value against one batch-level FK-loss evaluation on
+// replayed predictions, and that with λ_fk = 0 the step is bit-identical to the step without it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "../nn/gradcheck.hpp"
+#include "wbwam/model/training_step.hpp"
+#include "wbwam/robots/g1_29dof_rev_1_0.hpp"
+
+using namespace wbwam;
+using namespace wbwam::model;
+using test::mat;
+
+namespace {
+
+using robot = robots::g1_29dof_rev_1_0<double>;
+constexpr index_t A = 96, J = 29, T = 3;
+const index_t body = index_t(g1_wuji_layout::offset<"body">);
+
+mot_config tiny_config() {
+  mot_config c;
+  c.video_dim = 8;
+  c.video_ffn = 10;
+  c.action_dim = 6;
+  c.action_ffn = 7;
+  c.heads = 2;
+  c.head_dim = 6;
+  c.layers = 2;
+  c.latent_channels = 3;
+  c.action_channels = A;
+  c.proprio_dim = 5;
+  c.text_dim = 7;
+  c.freq_dim = 8;
+  return c;
+}
+
+normalizer make_normalizer(pcg32& g) {
+  normalization_stats s;
+  s.mode = norm_mode::q01_q99;
+  s.dim = A;
+  s.q01.resize(1, A);
+  s.q99.resize(1, A);
+  for (index_t d = 0; d < A; ++d) {
+    s.q01(0, d) = uniform(g, -0.6, -0.2);
+    s.q99(0, d) = uniform(g, 0.2, 0.7);
+  }
+  return normalizer(s);
+}
+
+struct fixture {
+  pcg32 g{300};
+  nn::parameter_registry<double> reg;
+  mot_config cfg = tiny_config();
+  mot<double> net{reg, cfg};
+  video_grid grid{2, 2, 2};
+  std::vector<mat> video, action, mask, text, proprio, target;
+  std::vector<training_sample<double>> samples;
+  std::vector<nn::cref<double>> targets;
+  fk_loss_model<robot> loss{robot{}, make_normalizer(g)};
+  fk_loss_data<robot> data{loss, 3, T};
+  training_fk_term<robot, double> fk;
+  const shifted_uniform_sampler sampler{5.0};
+  const gaussian_bump_weight weight{5.0};
+  training_workspace<double> ws;
+
+  fixture() {
+    net.init_default(g);
+    for (auto& p : reg) p.value += test::random_matrix(g, p.value.rows(), p.value.cols(), 0.3);
+    for (int b = 0; b < 3; ++b) {
+      video.push_back(test::random_matrix(g, grid.tokens(), cfg.latent_channels));
+      action.push_back(test::random_matrix(g, T, A, 0.5));
+      mask.push_back(mat::Ones(T, A));
+      text.push_back(test::random_matrix(g, 2, cfg.text_dim));
+      proprio.push_back(test::random_matrix(g, 1, cfg.proprio_dim));
+      target.push_back(test::random_matrix(g, T, J, 0.3));
+    }
+    mask[2].col(body + 3).setZero();  // a padded body joint
+    mask[2].bottomRows(1).setZero();  // a padded time step
+    for (int b = 0; b < 3; ++b) {
+      samples.push_back(training_sample<double>{
+          video[b], grid, b != 1, action[b], b == 2 ? nn::cref<double>(mask[b]) : nn::cref<double>(mask[b].topRows(0)),
+          text[b], proprio[b]});
+      targets.emplace_back(target[b]);
+    }
+    fk.loss = &loss;
+    fk.data = &data;
+    fk.targets = targets;
+  }
+  std::span<const training_sample<double>> batch() const { return samples; }
+  training_loss step_fk(const training_config& tc) {
+    pcg32 draws(301);  // the same σ, masks and noise on every evaluation
+    return mot_training_step(net, ws, batch(), sampler, sampler, weight, draws, tc, fk);
+  }
+  training_loss step_plain(const training_config& tc) {
+    pcg32 draws(301);
+    return mot_training_step(net, ws, batch(), sampler, sampler, weight, draws, tc);
+  }
+};
+
+}  // namespace
+
+TEST(TrainingStepFk, TotalGradientMatchesCentralDifferences) {
+  fixture f;
+  training_config tc;
+  tc.lambda_video = 0.7;
+  tc.lambda_action = 1.3;
+  f.fk.lambda = 40.0;  // large enough that the FK part dominates the action gradient
+  f.reg.zero_grad();
+  const auto l = f.step_fk(tc);
+  ASSERT_GT(f.fk.lambda * l.fk, 0.1 * tc.lambda_action * l.action) << "the FK term is too small to be tested";
+  std::vector<mat> analytic;
+  for (const auto& p : f.reg) analytic.push_back(p.grad);
+  for (std::size_t i = 0; i < f.reg.size(); ++i) {
+    auto& p = f.reg[i];
+    const index_t n = p.value.size(), stride = std::max<index_t>(1, n / 5);
+    for (index_t j = 0; j < n; j += stride) {
+      const double v = p.value.data()[j], h = 1e-5;
+      p.value.data()[j] = v + h;
+      const double lp = f.step_fk(tc).total;
+      p.value.data()[j] = v - h;
+      const double lm = f.step_fk(tc).total;
+      p.value.data()[j] = v;
+      const double num = (lp - lm) / (2 * h), ana = analytic[i].data()[j];
+      EXPECT_NEAR(ana, num, 1e-6 * std::max(1e-2, std::abs(num))) << p.name << "[" << j << "]";
+    }
+  }
+}
+
+TEST(TrainingStepFk, TermEqualsOneBatchEvaluationOnReplayedPredictions) {
+  fixture f;
+  f.reg.zero_grad();
+  const auto l = f.step_fk({});
+  // Replay the documented draws, run plain forwards, and evaluate the FK loss once on the batch.
+  pcg32 r(301);
+  std::vector<double> v_hat, y_sigma, sig, w, tgt;
+  std::vector<std::uint8_t> dim_pad, step_pad(3 * T, 0);
+  typename mot<double>::workspace fw;
+  for (std::size_t b = 0; b < 3; ++b) {
+    const auto& s = f.samples[b];
+    const double sig_v = f.sampler.sample(r).value(), sig_a = f.sampler.sample(r).value();
+    auto access = action_video_access::none;
+    if (s.has_video) access = uniform01(r) < 0.5 ? action_video_access::all : action_video_access::first_frame;
+    mat ev(f.grid.tokens(), 3), ea(T, A);
+    for (index_t i = 0; i < ev.size(); ++i) ev.data()[i] = standard_normal(r);
+    for (index_t i = 0; i < ea.size(); ++i) ea.data()[i] = standard_normal(r);
+    mat yv = (1 - sig_v) * f.video[b] + sig_v * ev;
+    yv.topRows(f.grid.tokens_per_frame()) = f.video[b].topRows(f.grid.tokens_per_frame());
+    mat ya = (1 - sig_a) * f.action[b] + sig_a * ea;
+    if (b == 2) ya.array() *= f.mask[b].array();
+    const mask_matrix m = make_joint_mask(f.grid, T, access);
+    mat vv(f.grid.tokens(), 3), va(T, A);
+    f.net.forward(fw, mot_inputs<double>{yv, f.grid, 1000 * sig_v, ya, 1000 * sig_a, f.text[b], f.proprio[b], &m}, vv,
+                  va);
+    for (index_t i = 0; i < T * A; ++i) {
+      v_hat.push_back(va.data()[i]);
+      y_sigma.push_back(ya.data()[i]);
+      dim_pad.push_back(f.mask[b].data()[i] == 0.0 ? 1 : 0);
+    }
+    for (index_t i = 0; i < T * J; ++i) tgt.push_back(f.target[b].data()[i]);
+    sig.push_back(sig_a);
+    w.push_back(f.weight(sigma_time(sig_a)));
+  }
+  fk_loss_batch<double> fb{
+      3,        T,      A, v_hat.data(), y_sigma.data(), sig.data(), tgt.data(), dim_pad.data(), step_pad.data(),
+      w.data(), nullptr};
+  const double expected = fk_loss_value_and_gradient(f.loss, f.data, fb, nullptr).loss;
+  EXPECT_GT(expected, 0.0);
+  EXPECT_NEAR(l.fk, expected, 1e-12 * expected);
+  EXPECT_NEAR(l.total, l.video + l.action + l.fk, 1e-12 * l.total);
+}
+
+TEST(TrainingStepFk, OffChangesNothing) {
+  fixture f;
+  f.reg.zero_grad();
+  const auto plain = f.step_plain({});
+  std::vector<mat> g_plain;
+  for (const auto& p : f.reg) g_plain.push_back(p.grad);
+
+  f.fk.lambda = 0.0;
+  f.reg.zero_grad();
+  const auto off = f.step_fk({});
+  EXPECT_EQ(off.total, plain.total);
+  EXPECT_EQ(off.video, plain.video);
+  EXPECT_EQ(off.action, plain.action);
+  EXPECT_GT(off.fk, 0.0);  // evaluated, but weighted by 0
+  for (std::size_t i = 0; i < f.reg.size(); ++i) EXPECT_TRUE(f.reg[i].grad == g_plain[i]) << f.reg[i].name;
+
+  f.fk.lambda = 2.0;
+  f.reg.zero_grad();
+  const auto on = f.step_fk({});
+  EXPECT_EQ(on.video, plain.video);
+  EXPECT_EQ(on.action, plain.action);
+  EXPECT_NEAR(on.total, plain.total + 2.0 * on.fk, 1e-12 * on.total);
+  double diff = 0;
+  for (std::size_t i = 0; i < f.reg.size(); ++i) diff += (f.reg[i].grad - g_plain[i]).squaredNorm();
+  EXPECT_GT(diff, 0.0);
+}
+
+TEST(TrainingStepFk, RejectsMissingPieces) {
+  fixture f;
+  f.fk.targets = std::span<const nn::cref<double>>(f.targets).first(2);
+  EXPECT_THROW(f.step_fk({}), error);
+  f.fk.targets = f.targets;
+  f.fk.data = nullptr;
+  EXPECT_THROW(f.step_fk({}), error);
+}
