@@ -11,3 +11,4 @@
 #include "wbwam/kinematics/simd.hpp"
 #include "wbwam/kinematics/batch.hpp"
 #include "wbwam/kinematics/wrist_mount.hpp"
+#include "wbwam/kinematics/fk_loss.hpp"
