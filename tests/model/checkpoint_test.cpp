@@ -1,0 +1,198 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// MoT checkpoints: the metadata (config, normalizer mode and stats, layout) round-trips with the
+// weights, the raw header carries them as documented, and a file for another config, a plain
+// safetensors file, or inconsistent normalizer entries are refused before any weight is touched.
+#include "wbwam/model/checkpoint.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "../nn/gradcheck.hpp"
+
+using namespace wbwam;
+using namespace wbwam::model;
+
+namespace {
+
+mot_config tiny_config() {
+  mot_config c;
+  c.video_dim = 8;
+  c.video_ffn = 10;
+  c.action_dim = 6;
+  c.action_ffn = 7;
+  c.heads = 2;
+  c.head_dim = 6;
+  c.layers = 2;
+  c.latent_channels = 3;
+  c.action_channels = 4;
+  c.proprio_dim = 5;
+  c.text_dim = 7;
+  c.freq_dim = 8;
+  c.eps = 1e-5;
+  c.rope_theta = 5000.0;
+  return c;
+}
+
+normalization_stats make_stats(pcg32& g) {
+  normalization_stats s;
+  s.mode = norm_mode::q01_q99;
+  s.layout = "g1_wuji";
+  s.dim = 4;
+  s.q01.resize(1, 4);
+  s.q99.resize(1, 4);
+  for (index_t d = 0; d < 4; ++d) {
+    s.q01(0, d) = uniform(g, -1.0, -0.1);
+    s.q99(0, d) = uniform(g, 0.1, 1.0);
+  }
+  return s;
+}
+
+std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_checkpoint_" + name; }
+
+// The JSON header of a safetensors file, parsed independently of wbwam's reader.
+nlohmann::json raw_header(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::uint64_t n = 0;
+  for (int i = 7; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[std::size_t(i)]);
+  return nlohmann::json::parse(bytes.substr(8, n));
+}
+
+}  // namespace
+
+TEST(Checkpoint, RoundTripCarriesConfigNormalizerAndLayout) {
+  pcg32 g(7);
+  nn::parameter_registry<float> reg;
+  const mot<float> net(reg, tiny_config());
+  net.init_default(g);
+  for (auto& p : reg) p.value += test::random_matrix(g, p.value.rows(), p.value.cols(), 0.3).cast<float>();
+  checkpoint_info info{"g1_wuji", make_stats(g)};
+  const std::string path = temp_path("roundtrip.safetensors");
+  save_checkpoint(path, reg, net, info);
+
+  // The header, read as plain JSON: the documented keys with the config's values.
+  const auto h = raw_header(path);
+  const auto& md = h.at("__metadata__");
+  EXPECT_EQ(md.at("wbwam.format").get<std::string>(), "wbwam-mot-1");
+  EXPECT_EQ(md.at("wbwam.layout").get<std::string>(), "g1_wuji");
+  EXPECT_EQ(md.at("wbwam.normalizer.mode").get<std::string>(), "q01/q99");
+  const auto cfg = nlohmann::json::parse(md.at("wbwam.mot_config").get<std::string>());
+  EXPECT_EQ(cfg.at("video_dim").get<long>(), 8);
+  EXPECT_EQ(cfg.at("head_dim").get<long>(), 6);
+  EXPECT_EQ(cfg.at("eps").get<double>(), 1e-5);
+  EXPECT_EQ(cfg.at("rope_theta").get<double>(), 5000.0);
+
+  nn::parameter_registry<float> reg2;
+  const mot<float> net2(reg2, tiny_config());
+  const auto got = load_checkpoint(path, reg2, net2);
+  for (std::size_t i = 0; i < reg.size(); ++i) EXPECT_TRUE(reg2[i].value == reg[i].value) << reg[i].name;
+  EXPECT_EQ(got.layout, "g1_wuji");
+  ASSERT_TRUE(got.action_stats.has_value());
+  EXPECT_EQ(got.action_stats->mode, norm_mode::q01_q99);
+  EXPECT_EQ(got.action_stats->dim, 4);
+  EXPECT_TRUE(got.action_stats->q01 == info.action_stats->q01);
+  EXPECT_TRUE(got.action_stats->q99 == info.action_stats->q99);
+
+  // Without stats: no normalizer keys, none loaded.
+  save_checkpoint(path, reg, net, checkpoint_info{"g1_wuji", std::nullopt});
+  EXPECT_FALSE(raw_header(path).at("__metadata__").contains("wbwam.normalizer.mode"));
+  EXPECT_FALSE(load_checkpoint(path, reg2, net2).action_stats.has_value());
+  std::remove(path.c_str());
+}
+
+TEST(Checkpoint, ConfigFromJsonRoundTripsAndRejectsMissingFields) {
+  const auto c = tiny_config();
+  const auto back = mot_config_from_json(mot_config_to_json(c));
+  EXPECT_NO_THROW(check_config_matches(c, back));
+  EXPECT_EQ(back.eps, c.eps);
+  EXPECT_EQ(back.layers, c.layers);
+  auto j = nlohmann::json::parse(mot_config_to_json(c));
+  j.erase("freq_dim");
+  try {
+    mot_config_from_json(j.dump());
+    FAIL() << "expected an error";
+  } catch (const error& e) {
+    EXPECT_NE(std::string(e.what()).find("freq_dim"), std::string::npos) << e.what();
+  }
+  j = nlohmann::json::parse(mot_config_to_json(c));
+  j["heads"] = 2.5;
+  EXPECT_THROW(mot_config_from_json(j.dump()), error);
+  EXPECT_THROW(mot_config_from_json("{not json"), error);
+}
+
+TEST(Checkpoint, MismatchedConfigIsRefusedNamingTheField) {
+  pcg32 g(8);
+  nn::parameter_registry<float> reg;
+  const mot<float> net(reg, tiny_config());
+  net.init_default(g);
+  const std::string path = temp_path("mismatch.safetensors");
+  save_checkpoint(path, reg, net, checkpoint_info{"g1_wuji", make_stats(g)});
+
+  // Same parameter shapes (so plain load_safetensors would accept it), different RoPE base.
+  mot_config other = tiny_config();
+  other.rope_theta = 10000.0;
+  nn::parameter_registry<float> reg2;
+  const mot<float> net2(reg2, other);
+  for (auto& p : reg2) p.value.setConstant(3.0f);
+  try {
+    load_checkpoint(path, reg2, net2);
+    FAIL() << "expected a config mismatch";
+  } catch (const error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("rope_theta"), std::string::npos) << m;
+    EXPECT_NE(m.find("10000"), std::string::npos) << m;
+    EXPECT_NE(m.find("5000"), std::string::npos) << m;
+  }
+  for (auto& p : reg2) EXPECT_TRUE((p.value.array() == 3.0f).all()) << p.name << " was overwritten";
+
+  mot_config wider = tiny_config();
+  wider.action_dim = 12;
+  nn::parameter_registry<float> reg3;
+  const mot<float> net3(reg3, wider);
+  try {
+    load_checkpoint(path, reg3, net3);
+    FAIL() << "expected a config mismatch";
+  } catch (const error& e) {
+    EXPECT_NE(std::string(e.what()).find("action_dim"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+}
+
+TEST(Checkpoint, PlainFilesAndInconsistentNormalizerEntriesAreRefused) {
+  pcg32 g(9);
+  nn::parameter_registry<float> reg;
+  const mot<float> net(reg, tiny_config());
+  net.init_default(g);
+  const std::string path = temp_path("plain.safetensors");
+  io::save_safetensors(path, reg);  // no metadata
+  try {
+    load_checkpoint(path, reg, net);
+    FAIL() << "expected an error";
+  } catch (const error& e) {
+    EXPECT_NE(std::string(e.what()).find("wbwam.format"), std::string::npos) << e.what();
+  }
+  auto md = checkpoint_metadata(net.config(), checkpoint_info{"g1_wuji", make_stats(g)});
+  auto with = [&](const std::map<std::string, std::string>& m) {
+    io::save_safetensors(path, reg, m);
+    return io::safetensors_file::read(path);
+  };
+  auto bad = md;
+  bad["wbwam.normalizer.mode"] = "z-score";  // the stats say q01/q99
+  EXPECT_THROW(load_checkpoint(with(bad), reg, net), error);
+  bad = md;
+  bad.erase("wbwam.normalizer.stats");
+  EXPECT_THROW(load_checkpoint(with(bad), reg, net), error);
+  bad = md;
+  bad["wbwam.format"] = "wbwam-mot-0";
+  EXPECT_THROW(load_checkpoint(with(bad), reg, net), error);
+  bad = md;
+  bad.erase("wbwam.mot_config");
+  EXPECT_THROW(load_checkpoint(with(bad), reg, net), error);
+  EXPECT_NO_THROW(load_checkpoint(with(md), reg, net));
+  std::remove(path.c_str());
+}
