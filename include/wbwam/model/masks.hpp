@@ -49,6 +49,39 @@ inline mask_matrix make_joint_mask(const video_grid& grid, index_t action_tokens
   return m;
 }
 
+/// The teacher-forcing mask [2·Sv + T, 2·Sv + T] over [noisy branch; conditioning branch; actions]
+/// (WB-WAM `wbwam_idm.py`), true = the row may attend to the column:
+///  - each video branch is first-frame causal within itself and never sees the other branch or the
+///    actions (so the noisy branch's output is the plain MoT's video output on the same latents);
+///  - action rows: all actions, plus the conditioning-branch tokens `access` grants (all of it, or
+///    its frame 0); never the noisy branch. access == none gives the actions no video at all.
+inline void make_teacher_forcing_mask(mask_matrix& m,
+                                      const video_grid& grid,
+                                      index_t action_tokens,
+                                      action_video_access access) {
+  WBWAM_CHECK(grid.frames >= 0 && grid.height >= 0 && grid.width >= 0 && action_tokens >= 0,
+              "make_teacher_forcing_mask: expected non-negative sizes, got grid ", grid.frames, "x", grid.height, "x",
+              grid.width, " and ", action_tokens, " action tokens");
+  const index_t sv = grid.tokens(), f0 = grid.frames > 0 ? grid.tokens_per_frame() : 0,
+                s = 2 * sv + action_tokens;
+  if (m.rows() != s || m.cols() != s) m.resize(s, s);
+  m.setConstant(false);
+  for (index_t b = 0; b < 2; ++b) {
+    auto blk = m.block(b * sv, b * sv, sv, sv);
+    blk.setConstant(true);
+    blk.topRows(f0).setConstant(false);
+    blk.topLeftCorner(f0, f0).setConstant(true);
+  }
+  m.bottomRightCorner(action_tokens, action_tokens).setConstant(true);
+  if (access == action_video_access::all) m.block(2 * sv, sv, action_tokens, sv).setConstant(true);
+  if (access == action_video_access::first_frame) m.block(2 * sv, sv, action_tokens, f0).setConstant(true);
+}
+inline mask_matrix make_teacher_forcing_mask(const video_grid& grid, index_t action_tokens, action_video_access access) {
+  mask_matrix m;
+  make_teacher_forcing_mask(m, grid, action_tokens, access);
+  return m;
+}
+
 /// The training-time choice of WB-WAM's optional-IDM mixing (`action_idm_prob` = 0.5): samples with
 /// video see all of it with probability p, else frame 0 only; samples without video see none.
 template <std::uniform_random_bit_generator G>

@@ -86,6 +86,7 @@ class mot {
     Eigen::VectorXd t_v, t_a;
     matrix<Scalar> ctx, ctx_v, ctx_a, e_v, e0_v, e_a, e0_a;
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
+    matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
@@ -134,7 +135,7 @@ class mot {
   /// Joint forward of one sample → velocity predictions v̂_video [Sv, latent_channels] and
   /// v̂_action [T, action_channels]. Caches everything `backward` needs in `ws`.
   void forward(workspace& ws, const mot_inputs<Scalar>& in, mref<Scalar> v_video, mref<Scalar> v_action) const {
-    const index_t sv = in.grid.tokens(), ta = in.action.rows(), s = sv + ta;
+    const index_t sv = in.grid.tokens(), ta = in.action.rows();
     check_inputs(in);
     nn::detail::check_shape(v_video, sv, cfg_.latent_channels, "mot v_video");
     nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
@@ -145,19 +146,50 @@ class mot {
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
     patch_.forward(ws.patch, in.video, ws.xv[0]);
     act_in_.forward(ws.act_in, in.action, ws.xa[0]);
-    for (std::size_t l = 0; l < video_.size(); ++l) {
-      auto& lw = ws.layers[l];
-      size_layer(lw, s);
-      video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q.topRows(sv), lw.k.topRows(sv),
-                                 lw.v_.topRows(sv));
-      action_[l].attention_inputs(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q.bottomRows(ta),
-                                  lw.k.bottomRows(ta), lw.v_.bottomRows(ta));
-      core_.forward(lw.att, lw.q, lw.k, lw.v_, in.mask, lw.o);
-      video_[l].finish(lw.v, ws.xv[l], lw.o.topRows(sv), ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
-      action_[l].finish(lw.a, ws.xa[l], lw.o.bottomRows(ta), ws.tt_a, ws.ctx_a, ws.xa[l + 1]);
-    }
-    head_v_.forward(ws.head_v, ws.xv.back(), ws.e_v, ws.tt_v, v_video);
-    act_out_.forward(ws.act_out, ws.xa.back(), v_action);
+    run_layers(ws, in.mask, v_video, v_action);
+  }
+
+  /// Teacher-forced joint forward (WB-WAM `wbwam_idm.py`): the video expert processes two branches
+  /// of the same clip concatenated along the sequence — the noisy branch `in.video` (frames ≥ 1 at
+  /// in.t_video) and the conditioning branch `cond` [Sv, latent_channels] (frames ≥ 1 at t_cond,
+  /// 0 for a clean branch) — both with the clip's 3-D RoPE positions and frame 0 at t = 0, then the
+  /// actions. `in.mask` is [2·Sv + T]² (make_teacher_forcing_mask). v_video gets [2·Sv,
+  /// latent_channels]: the noisy rows first (they carry the video loss), then the conditioning rows.
+  /// `backward` takes d_video of the same [2·Sv] rows (zero the conditioning rows for the reference loss).
+  void forward_teacher_forced(workspace& ws,
+                              const mot_inputs<Scalar>& in,
+                              cref<Scalar> cond,
+                              double t_cond,
+                              mref<Scalar> v_video,
+                              mref<Scalar> v_action) const {
+    const index_t sv = in.grid.tokens(), ta = in.action.rows();
+    WBWAM_CHECK(in.mask != nullptr, "mot teacher forcing: expected a mask (make_teacher_forcing_mask)");
+    nn::detail::check_shape(*in.mask, 2 * sv + ta, 2 * sv + ta, "mot teacher-forcing mask");
+    check_inputs_teacher_forced(in, cond, t_cond);
+    nn::detail::check_shape(v_video, 2 * sv, cfg_.latent_channels, "mot teacher-forcing v_video");
+    nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
+    prepare_action(ws, ta);
+    prepare_video_doubled(ws, in.grid);
+    embed_context(ws, in.text, in.proprio);
+    time_rows(ws, in.grid, in.t_video, ta, in.t_action);
+    // Three video time rows: [0, t_video, t_cond]; conditioning frames ≥ 1 → row 2.
+    nn::detail::ensure_size(ws.t_v, 3);
+    ws.t_v << 0.0, in.t_video, t_cond;
+    nn::detail::ensure_size(ws.tt_v, 2 * sv);
+    ws.tt_v.head(sv).setOnes();
+    ws.tt_v.tail(sv).setConstant(2);
+    ws.tt_v.head(in.grid.tokens_per_frame()).setZero();
+    ws.tt_v.segment(sv, in.grid.tokens_per_frame()).setZero();
+    nn::detail::ensure_shape(ws.e_v, 3, cfg_.video_dim);
+    nn::detail::ensure_shape(ws.e0_v, 3, 6 * cfg_.video_dim);
+    time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
+    time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
+    nn::detail::ensure_shape(ws.vin, 2 * sv, cfg_.latent_channels);
+    ws.vin.topRows(sv) = in.video;
+    ws.vin.bottomRows(sv) = cond;
+    patch_.forward(ws.patch, ws.vin, ws.xv[0]);
+    act_in_.forward(ws.act_in, in.action, ws.xa[0]);
+    run_layers(ws, in.mask, v_video, v_action);
   }
 
   /// Backward of the last forward on `ws`: ∂L/∂v̂_video, ∂L/∂v̂_action → every parameter gradient
@@ -308,6 +340,58 @@ class mot {
                 in.t_video, ", ", in.t_action);
     WBWAM_CHECK(in.video.allFinite() && in.action.allFinite() && in.text.allFinite() && in.proprio.allFinite(),
                 "mot: expected finite inputs (video, action, text, proprio)");
+  }
+
+  // The layer stack and heads over ws.xv[0] (all video tokens) and ws.xa[0].
+  void run_layers(workspace& ws, const mask_matrix* mask, mref<Scalar> v_video, mref<Scalar> v_action) const {
+    const index_t sv = ws.xv[0].rows(), ta = ws.xa[0].rows(), s = sv + ta;
+    for (std::size_t l = 0; l < video_.size(); ++l) {
+      auto& lw = ws.layers[l];
+      size_layer(lw, s);
+      video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q.topRows(sv), lw.k.topRows(sv),
+                                 lw.v_.topRows(sv));
+      action_[l].attention_inputs(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q.bottomRows(ta),
+                                  lw.k.bottomRows(ta), lw.v_.bottomRows(ta));
+      core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
+      video_[l].finish(lw.v, ws.xv[l], lw.o.topRows(sv), ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
+      action_[l].finish(lw.a, ws.xa[l], lw.o.bottomRows(ta), ws.tt_a, ws.ctx_a, ws.xa[l + 1]);
+    }
+    head_v_.forward(ws.head_v, ws.xv.back(), ws.e_v, ws.tt_v, v_video);
+    act_out_.forward(ws.act_out, ws.xa.back(), v_action);
+  }
+
+  void check_inputs_teacher_forced(const mot_inputs<Scalar>& in, cref<Scalar> cond, double t_cond) const {
+    const index_t sv = in.grid.tokens();
+    WBWAM_CHECK(in.grid.frames >= 1 && in.grid.height >= 1 && in.grid.width >= 1,
+                "mot: expected a video grid of at least 1x1x1, got ", in.grid.frames, "x", in.grid.height, "x",
+                in.grid.width);
+    nn::detail::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
+    nn::detail::check_shape(cond, sv, cfg_.latent_channels, "mot conditioning-branch latents");
+    nn::detail::check_cols(in.action, cfg_.action_channels, "mot action");
+    nn::detail::check_cols(in.text, cfg_.text_dim, "mot text");
+    nn::detail::check_shape(in.proprio, 1, cfg_.proprio_dim, "mot proprio");
+    WBWAM_CHECK(std::isfinite(in.t_video) && std::isfinite(in.t_action) && std::isfinite(t_cond),
+                "mot: expected finite timesteps, got ", in.t_video, ", ", in.t_action, ", ", t_cond);
+    WBWAM_CHECK(in.video.allFinite() && cond.allFinite() && in.action.allFinite() && in.text.allFinite() &&
+                    in.proprio.allFinite(),
+                "mot: expected finite inputs (video, conditioning video, action, text, proprio)");
+  }
+
+  // Video buffers for 2·Sv tokens; the RoPE table is the clip's repeated for the second branch.
+  void prepare_video_doubled(workspace& ws, const video_grid& g) const {
+    if (ws.layers.size() != video_.size()) ws.layers.resize(video_.size());
+    if (ws.xv.size() != video_.size() + 1) ws.xv.resize(video_.size() + 1);
+    for (auto& m : ws.xv) nn::detail::ensure_shape(m, 2 * g.tokens(), cfg_.video_dim);
+    const auto& r = ws.rope_grid;
+    if (r.frames != -2 - g.frames || r.height != g.height || r.width != g.width) {
+      nn::make_rope_3d(ws.rope_v, g.frames, g.height, g.width, cfg_.head_dim, cfg_.rope_theta);
+      const index_t n = g.tokens();
+      ws.rope_v.cos.conservativeResize(2 * n, Eigen::NoChange);
+      ws.rope_v.sin.conservativeResize(2 * n, Eigen::NoChange);
+      ws.rope_v.cos.bottomRows(n) = ws.rope_v.cos.topRows(n).eval();
+      ws.rope_v.sin.bottomRows(n) = ws.rope_v.sin.topRows(n).eval();
+      ws.rope_grid = video_grid{-2 - g.frames, g.height, g.width};  // marks the doubled table
+    }
   }
 
   void size_layer(layer_workspace& lw, index_t s) const {
