@@ -4,5 +4,10 @@ set(WBWAM_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 set(WBWAM_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 function(wbwam_target_defaults target)
   target_compile_options(${target} PRIVATE ${WBWAM_WARNINGS})
-  target_compile_definitions(${target} PRIVATE WBWAM_DATA_DIR="${WBWAM_DATA_DIR}")
+endfunction()
+# wbwam_sources_use_data(a.cpp b.cpp): these sources (in the calling directory) see WBWAM_DATA_DIR.
+# Only the files that read data get the (clone-specific) absolute path, so every other translation
+# unit compiles identically in any checkout and ccache can share it between clones.
+function(wbwam_sources_use_data)
+  set_property(SOURCE ${ARGN} APPEND PROPERTY COMPILE_DEFINITIONS "WBWAM_DATA_DIR=\"${WBWAM_DATA_DIR}\"")
 endfunction()

@@ -6,6 +6,8 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 jobs=$(nproc)
 launcher=-DCMAKE_CXX_COMPILER_LAUNCHER=ccache
+# Let ccache share objects between clones of the repository (paths relative to the checkout).
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 
 echo "== g++ Release =="
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_BENCHMARKS=ON $launcher >/dev/null

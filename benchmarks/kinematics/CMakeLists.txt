@@ -4,6 +4,7 @@ find_package(orocos_kdl QUIET)
 find_library(WBWAM_BENCH_KDL_PARSER_LIBRARY kdl_parser)
 find_path(WBWAM_BENCH_KDL_PARSER_INCLUDE kdl_parser/kdl_parser.hpp)
 if(orocos_kdl_FOUND AND WBWAM_BENCH_KDL_PARSER_LIBRARY AND WBWAM_BENCH_KDL_PARSER_INCLUDE)
+  wbwam_sources_use_data(kinematics_bench.cpp)
   add_executable(bench_kinematics kinematics_bench.cpp)
   target_link_libraries(bench_kinematics PRIVATE wbwam::wbwam benchmark::benchmark ${orocos_kdl_LIBRARIES}
                         ${WBWAM_BENCH_KDL_PARSER_LIBRARY})

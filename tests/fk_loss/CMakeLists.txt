@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 if(TARGET wbwam::urdf)
+  wbwam_sources_use_data(fk_loss_test.cpp fk_loss_no_alloc_test.cpp fk_loss_cli_test.cpp)
   wbwam_add_test(fk_loss_test SOURCES fk_loss_test.cpp LIBS wbwam::urdf)
   wbwam_add_test(fk_loss_no_alloc_test SOURCES fk_loss_no_alloc_test.cpp LIBS wbwam::urdf wbwam_test_alloc_counter)
   # `wbwam fk-loss`: the CLI's output (compile-time G1) against the library on the runtime model
