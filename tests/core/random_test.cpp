@@ -16,6 +16,19 @@ TEST(Pcg32, MatchesPublishedReferenceSequence) {
   for (std::uint32_t e : expected) EXPECT_EQ(g(), e);
 }
 
+// Golden values from an independent Python implementation of the same engine and transforms
+// (PCG32 XSH-RR, 53-bit uniforms, cosine-branch Box–Muller over glibc's log/cos/sqrt). The test runs
+// in the g++ and the clang++ builds, so it also pins that the same seed gives the same numbers on both.
+TEST(Transforms, BitExactGoldenValues) {
+  wbwam::pcg32 g(2026u, 7u);
+  EXPECT_EQ(wbwam::uniform01(g), 0.9796052571713834);
+  EXPECT_EQ(wbwam::uniform01(g), 0.19202009733285974);
+  EXPECT_EQ(wbwam::standard_normal(g), -0.31461232693818497);
+  EXPECT_EQ(wbwam::standard_normal(g), 0.5024288706115237);
+  EXPECT_EQ(wbwam::standard_normal(g), 0.29153637167142543);
+  EXPECT_EQ(wbwam::standard_normal(g), 1.6022636515526805);
+}
+
 TEST(Pcg32, DiscardEqualsStepping) {
   wbwam::pcg32 a(7u, 3u), b(7u, 3u);
   for (int i = 0; i < 1000; ++i) a();
