@@ -257,6 +257,10 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   ratio_reporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
+  if (reporter.ns.empty()) {  // --benchmark_list_tests, or a filter that matched nothing
+    benchmark::Shutdown();
+    return 0;
+  }
   auto get = [&](const char* n) { return reporter.ns.count(n) ? reporter.ns[n] : 0.0; };
   const double fk13 = get("BM_wbwam_fk13"), kdl13 = get("BM_kdl_fk13");
   const double fkall = get("BM_wbwam_fk_all"), kdlall = get("BM_kdl_fk_all");
