@@ -55,11 +55,12 @@ TEST(FkLossNoAlloc, RuntimeModel) {
 }
 
 TEST(FkLossNoAlloc, TheCounterWorks) {
+  // A direct operator-new call: unlike a new-expression or std::allocator, it may not be elided.
   const long before = wbwam::test::allocation_count();
-  std::vector<int> v(10);
-  v[3] = 1;
-  EXPECT_EQ(v[3], 1);
-  EXPECT_GE(wbwam::test::allocation_count() - before, 1);
+  void* p = ::operator new(40);
+  static_cast<volatile char*>(p)[0] = 1;
+  ::operator delete(p);
+  EXPECT_EQ(wbwam::test::allocation_count() - before, 1);
 }
 
 }  // namespace

@@ -54,10 +54,12 @@ long allocations_after_warm_up(Fn&& fn) {
 
 TEST(no_alloc, both_counters_are_live) {
   // Both counters work in this binary, so a zero below means something.
+  // (A direct operator-new call: unlike a new-expression or std::allocator, it may not be elided.)
   const long before = wbwam::test::allocation_count();
-  auto* p = new std::vector<double>(10);
-  delete p;
-  EXPECT_GE(wbwam::test::allocation_count() - before, 1);
+  void* p = ::operator new(80);
+  static_cast<volatile char*>(p)[0] = 1;
+  ::operator delete(p);
+  EXPECT_EQ(wbwam::test::allocation_count() - before, 1);
   EXPECT_EQ(allocations_after_warm_up([] {
               Eigen::VectorXd v(100);
               v.setZero();
