@@ -6,7 +6,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev liburdfdom-dev
   libgtest-dev libbenchmark-dev
   liborocos-kdl-dev libkdl-parser-dev
-  python3-torch python3-numpy zlib1g-dev
+  python3-torch python3-numpy zlib1g-dev libopenblas0-pthread
 )
 missing=()
 for p in "${packages[@]}"; do
