@@ -24,11 +24,9 @@ san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-fram
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS="-O1 -g $san" \
   -DCMAKE_EXE_LINKER_FLAGS="$san" $launcher >/dev/null
 cmake --build build-asan -j"$jobs"
-# Known open bug, excluded here only: in a Debug build Eigen asserts on mismatched AutoDiffScalar
-# derivative sizes in VideoLoss.AutoDiffAndFloatInstantiations (it passes in both Release builds).
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   LSAN_OPTIONS=suppressions="$PWD/../scripts/lsan.supp" \
-  ctest -j"$jobs" --output-on-failure -LE "packaging|compile_fail" -E "VideoLoss.AutoDiffAndFloatInstantiations")
+  ctest -j"$jobs" --output-on-failure -LE "packaging|compile_fail")
 
 echo "== clang++ libFuzzer =="
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_FUZZERS=ON \

@@ -25,13 +25,16 @@ typename Backend::scalar video_loss(typename Backend::const_view v_hat,
   detail::check_finite<Backend>(u, "video loss target u");
   detail::check_weights(w, s.batch);
 
+  // Counts as plain Scalars, never as products of Scalars: with Eigen's AutoDiffScalar a product of two
+  // derivative-free constants is an expression whose empty derivative vector cannot be made coherent.
   const Scalar n = Scalar(static_cast<double>((s.horizon - 1) * s.dim));
   const Scalar batch = Scalar(static_cast<double>(s.batch));
+  const Scalar n_batch = Scalar(static_cast<double>((s.horizon - 1) * s.dim) * static_cast<double>(s.batch));
   Scalar total(0);
   for (index_t b = 0; b < s.batch; ++b) {
     const bool h = has_video[static_cast<std::size_t>(b)];
     const Scalar wb = w[static_cast<std::size_t>(b)];
-    const Scalar c = h ? Scalar(2) * wb / (n * batch) : Scalar(0);
+    const Scalar c = h ? Scalar(2) * wb / n_batch : Scalar(0);
     for (index_t k = 0; k < s.dim; ++k) Backend::at(grad, b, 0, k) = Scalar(0);
     Scalar sum(0);
     for (index_t f = 1; f < s.horizon; ++f) {
