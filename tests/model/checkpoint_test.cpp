@@ -13,6 +13,7 @@
 #include <string>
 
 #include "../nn/gradcheck.hpp"
+#include "tiny_mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
@@ -20,19 +21,7 @@ using namespace wbwam::model;
 namespace {
 
 mot_config tiny_config() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = 4;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
+  mot_config c = test::tiny_mot_config();
   c.eps = 1e-5;
   c.rope_theta = 5000.0;
   return c;

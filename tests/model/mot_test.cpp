@@ -8,29 +8,13 @@
 #include <cmath>
 
 #include "../nn/gradcheck.hpp"
+#include "tiny_mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
 using test::mat;
 
 namespace {
-
-mot_config tiny_config() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;  // 3-D RoPE split 2/2/2
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = 4;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
-  return c;
-}
 
 template <class Scalar>
 matrix<Scalar> rnd(pcg32& g, index_t r, index_t c, double s = 1.0) {
@@ -89,7 +73,7 @@ TEST(JointMask, Structure) {
 
 TEST(Mot, ParameterNames) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   for (const char* n : {"video.patch_embedding.weight", "video.text_embedding.2.bias", "video.time_embedding.0.weight",
                         "video.time_projection.1.weight", "video.blocks.1.self_attn.norm_q.weight",
@@ -104,7 +88,7 @@ TEST(Mot, ParameterNames) {
 
 TEST(Mot, BackwardMatchesCentralDifferences) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   pcg32 g(80);
   net.init_default(g);
@@ -126,7 +110,7 @@ TEST(Mot, BackwardMatchesCentralDifferences) {
 
 TEST(Mot, MaskedTokensDoNotInfluenceWhatTheyAreHiddenFrom) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   pcg32 g(81);
   net.init_default(g);
@@ -182,7 +166,7 @@ double fast_path_error(std::uint64_t seed, const mot_config& cfg, video_grid gri
 }
 
 TEST(Mot, CachedFastPathEqualsJointForward) {
-  EXPECT_LT(fast_path_error<double>(82, tiny_config(), video_grid{3, 2, 2}, 4), 1e-12);
+  EXPECT_LT(fast_path_error<double>(82, test::tiny_mot_config(), video_grid{3, 2, 2}, 4), 1e-12);
   mot_config c;  // a narrower miniature in float
   c.video_dim = 64;
   c.video_ffn = 128;
@@ -201,7 +185,7 @@ TEST(Mot, CachedFastPathEqualsJointForward) {
 
 TEST(Mot, NoVideoModeIgnoresTheVideo) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   pcg32 g(85);
   net.init_default(g);
@@ -222,7 +206,7 @@ TEST(Mot, NoVideoModeIgnoresTheVideo) {
 
 TEST(Mot, RejectsBadInputs) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   pcg32 g(84);
   net.init_default(g);

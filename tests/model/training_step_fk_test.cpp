@@ -11,6 +11,7 @@
 #include "../nn/gradcheck.hpp"
 #include "wbwam/model/training_step.hpp"
 #include "wbwam/robots/g1_29dof_rev_1_0.hpp"
+#include "tiny_mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
@@ -21,23 +22,6 @@ namespace {
 using robot = robots::g1_29dof_rev_1_0<double>;
 constexpr index_t A = 96, J = 29, T = 3;
 const index_t body = index_t(g1_wuji_layout::offset<"body">);
-
-mot_config tiny_config() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = A;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
-  return c;
-}
 
 normalizer make_normalizer(pcg32& g) {
   normalization_stats s;
@@ -55,7 +39,7 @@ normalizer make_normalizer(pcg32& g) {
 struct fixture {
   pcg32 g{300};
   nn::parameter_registry<double> reg;
-  mot_config cfg = tiny_config();
+  mot_config cfg = test::tiny_mot_config(A);
   mot<double> net{reg, cfg};
   video_grid grid{2, 2, 2};
   std::vector<mat> video, action, mask, text, proprio, target;

@@ -8,29 +8,13 @@
 #include "../nn/gradcheck.hpp"
 #include "wbwam/model/training_step.hpp"
 #include "wbwam/nn/optim.hpp"
+#include "tiny_mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
 using test::mat;
 
 namespace {
-
-mot_config tiny_config() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = 4;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
-  return c;
-}
 
 template <class Scalar>
 struct batch_data {
@@ -57,7 +41,7 @@ struct batch_data {
 
 TEST(TrainingStep, LossMatchesIndependentRecomputation) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   pcg32 g(90);
   net.init_default(g);
@@ -109,7 +93,7 @@ TEST(TrainingStep, LossMatchesIndependentRecomputation) {
 
 TEST(TrainingStep, GradientsMatchCentralDifferences) {
   nn::parameter_registry<double> reg;
-  const auto cfg = tiny_config();
+  const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
   pcg32 g(92);
   net.init_default(g);
@@ -150,7 +134,7 @@ TEST(TrainingStep, GradientsMatchCentralDifferences) {
 
 TEST(TrainingStep, TinyMotOverfitsAFixedBatch) {
   nn::parameter_registry<float> reg;
-  mot_config cfg = tiny_config();
+  mot_config cfg = test::tiny_mot_config();
   cfg.video_dim = 16;
   cfg.video_ffn = 32;
   cfg.action_dim = 12;

@@ -5,28 +5,12 @@
 #include <gtest/gtest.h>
 
 #include "wbwam/model/inference.hpp"
+#include "tiny_mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
 
 namespace {
-
-mot_config tiny() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = 4;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
-  return c;
-}
 
 matrix<double> rnd(pcg32& g, index_t r, index_t c) {
   matrix<double> m(r, c);
@@ -40,7 +24,7 @@ struct fixture {
   video_grid grid{3, 2, 2};
   index_t ta = 4;
   matrix<double> frame0, text, proprio;
-  fixture() : net(reg, tiny()) {
+  fixture() : net(reg, test::tiny_mot_config()) {
     pcg32 g(2024);
     for (auto& p : reg) nn::init_normal(p, g, 0.4);  // every gate and head non-zero
     frame0 = rnd(g, 4, 3);

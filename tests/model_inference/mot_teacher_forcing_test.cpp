@@ -6,6 +6,7 @@
 
 #include "../nn/gradcheck.hpp"
 #include "wbwam/model/mot.hpp"
+#include "tiny_mot.hpp"
 
 using namespace wbwam;
 using namespace wbwam::model;
@@ -13,31 +14,14 @@ using test::mat;
 
 namespace {
 
-mot_config tiny_config() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = 4;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
-  return c;
-}
-
 struct fixture {
   nn::parameter_registry<double> reg;
-  mot_config cfg = tiny_config();
+  mot_config cfg = test::tiny_mot_config();
   mot<double> net;
   video_grid grid{3, 2, 2};
   index_t sv = 12, ta = 3;
   mat noisy, cond, action, text, proprio;
-  fixture() : net(reg, tiny_config()) {
+  fixture() : net(reg, test::tiny_mot_config()) {
     pcg32 g(90);
     net.init_default(g);
     for (auto& p : reg) p.value += test::random_matrix(g, p.value.rows(), p.value.cols(), 0.3);

@@ -1,33 +1,17 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // After warm-up, forward + backward + optimiser step make no heap allocation through Eigen.
-// Eigen checks EIGEN_RUNTIME_NO_MALLOC with eigen_assert, which NDEBUG (Release) compiles out; this
-// TU routes eigen_assert to an exception so that the guard is active in every build type.
-#include <stdexcept>
-struct eigen_assert_failure : std::logic_error {
-  using std::logic_error::logic_error;
-};
-#define EIGEN_RUNTIME_NO_MALLOC
-#define eigen_assert(x) \
-  if (!(x)) throw eigen_assert_failure("eigen_assert failed: " #x)
+// Eigen's heap guard is active in every build type (see tests/support/eigen_no_malloc.hpp).
+#include "eigen_no_malloc.hpp"  // first: it defines eigen_assert for every Eigen header
 #include <gtest/gtest.h>
 
 #include "wbwam/nn.hpp"
 
 using namespace wbwam;
 using namespace wbwam::nn;
+using test::eigen_assert_failure;
+using test::without_malloc;
 
 namespace {
-template <class F>
-void without_malloc(F&& f) {
-  Eigen::internal::set_is_malloc_allowed(false);
-  try {
-    f();
-  } catch (...) {
-    Eigen::internal::set_is_malloc_allowed(true);
-    throw;
-  }
-  Eigen::internal::set_is_malloc_allowed(true);
-}
 matrix<float> random(pcg32& g, index_t r, index_t c) {
   matrix<float> m(r, c);
   for (index_t i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(standard_normal(g));
