@@ -161,3 +161,44 @@ TEST(InferenceModes, BadInputsNameExpectedAndGot) {
   EXPECT_THROW(eng.run(inference_mode::first_frame, {bad, f.grid, f.text, f.proprio, 4}, opts(), r), wbwam::error);
   EXPECT_THROW(eng.run(inference_mode::idm, {f.frame0, f.grid, f.text, f.proprio, 0}, opts(), r), wbwam::error);
 }
+
+TEST(InferenceModes, ActionMaskKeepsMaskedDimsExactlyZeroInEveryMode) {
+  fixture f;
+  inference_engine<double> eng(f.net);
+  matrix<double> m = matrix<double>::Ones(4, 4);
+  m.col(3).setZero();  // a padding dim
+  m(2, 1) = 0;         // and one invalid step of a valid dim
+  inference_inputs<double> in = f.inputs();
+  in.action_mask = &m;
+  for (const auto mode :
+       {inference_mode::first_frame, inference_mode::idm, inference_mode::no_video, inference_mode::video_rollout}) {
+    inference_result<double> r, unmasked;
+    eng.run(mode, in, opts(), r);
+    eng.run(mode, f.inputs(), opts(), unmasked);
+    EXPECT_EQ(r.action.col(3), matrix<double>::Zero(4, 1)) << int(mode);
+    EXPECT_EQ(r.action(2, 1), 0.0) << int(mode);
+    EXPECT_GT((r.action - unmasked.action).cwiseAbs().maxCoeff(), 1e-6) << int(mode);  // masked dims feed back
+  }
+  // first_frame against a hand-written masked Euler loop: x ⊙= m on entry and after every step.
+  inference_result<double> r;
+  eng.run(inference_mode::first_frame, in, opts(), r);
+  pcg32 g(5);
+  matrix<double> video(12, 3), vv, va;
+  video.topRows(4) = f.frame0;
+  video.bottomRows(8) = rnd(g, 8, 3);
+  matrix<double> x = f.noise(4, 4, 17).cwiseProduct(m);
+  const shifted_schedule s(3, 5.0);
+  for (std::size_t k = 0; k < 3; ++k) {
+    f.joint(video, 0.0, x, 1000 * s.sigma(k), action_video_access::first_frame, vv, va);
+    x = (x + (s.sigma(k + 1) - s.sigma(k)) * va).cwiseProduct(m);
+  }
+  EXPECT_LT((r.action - x).cwiseAbs().maxCoeff(), 1e-10);
+  // A mask of the wrong shape, or not 0/1, is an error.
+  const matrix<double> wrong = matrix<double>::Ones(4, 3);
+  in.action_mask = &wrong;
+  EXPECT_THROW(eng.run(inference_mode::first_frame, in, opts(), r), wbwam::error);
+  matrix<double> half = m;
+  half(0, 0) = 0.5;
+  in.action_mask = &half;
+  EXPECT_THROW(eng.run(inference_mode::no_video, in, opts(), r), wbwam::error);
+}

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 
 #include "wbwam/backend/eigen.hpp"
 #include "wbwam/flow/integrate.hpp"
@@ -33,6 +34,10 @@ struct inference_inputs {
   cref<Scalar> text;    ///< [L, text_dim]
   cref<Scalar> proprio;   ///< [1, proprio_dim]
   index_t action_tokens;  ///< T, the chunk length
+  /// Optional [T, action_channels] 0/1 validity mask (e.g. the 24 padding dims of the 96-D action, or
+  /// the hands of a robot without them): the chunk is integrated with x ⊙= mask on entry and after
+  /// every step (flow/integrate.hpp), so masked dims come out exactly 0. nullptr = every dim valid.
+  const matrix<Scalar>* action_mask = nullptr;
 };
 
 struct inference_options {
@@ -72,10 +77,15 @@ class inference_engine {
     fill_standard_normal<backend>(xa, opt.seed);
     const shifted_schedule sched_a(opt.action_steps, opt.action_shift);
     ode_workspace<backend> wa(xa.shape);
+    std::optional<typename backend::const_view> mask_a;
+    if (in.action_mask) {
+      nn::detail::check_shape(*in.action_mask, ta, c.action_channels, "inference action_mask");
+      mask_a = backend::map_chunk(*in.action_mask);
+    }
     if (mode == inference_mode::no_video) {
       out.video.resize(0, c.latent_channels);
       net_->prefill_no_video(ws_video_, cache_, in.text, in.proprio);
-      integrate_cached(sched_a, wa, xa);
+      integrate_cached(sched_a, wa, xa, mask_a);
       return;
     }
     WBWAM_CHECK(in.grid.height >= 1 && in.grid.width >= 1,
@@ -84,7 +94,7 @@ class inference_engine {
     if (mode == inference_mode::first_frame) {
       out.video.resize(0, c.latent_channels);
       net_->prefill(ws_video_, cache_, in.frame0, in.grid.height, in.grid.width, in.text, in.proprio);
-      integrate_cached(sched_a, wa, xa);
+      integrate_cached(sched_a, wa, xa, mask_a);
       return;
     }
     WBWAM_CHECK(in.grid.frames >= 1, "inference: expected at least 1 video frame, got ", in.grid.frames);
@@ -118,7 +128,7 @@ class inference_engine {
                                     1000.0 * sigma, in.text, in.proprio, &mask_};
         net_->forward(ws_joint_, mi, scratch_v_, v.as_matrix());
       };
-      integrate(action_field, sched_a, euler{}, wa, xa);
+      integrate_actions(action_field, sched_a, wa, xa, mask_a);
       return;
     }
     // video_rollout
@@ -133,16 +143,28 @@ class inference_engine {
       x_v.as_matrix().topRows(f0) = in.frame0;
     };
     integrate_lockstep(joint_field, shifted_schedule(opt.action_steps, opt.video_shift), sched_a, euler{}, wv, wa,
-                       xv, xa, std::nullopt, repin);
+                       xv, xa, mask_a, repin);
   }
 
  private:
   // The first-frame and no-video modes: the action expert alone against cache_.
-  void integrate_cached(const shifted_schedule& sched, ode_workspace<backend>& wa, typename backend::view xa) {
+  void integrate_cached(const shifted_schedule& sched,
+                        ode_workspace<backend>& wa,
+                        typename backend::view xa,
+                        const std::optional<typename backend::const_view>& mask) {
     const auto field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
       net_->action_step(ws_action_, cache_, x.as_matrix(), 1000.0 * sigma, nullptr, v.as_matrix());
     };
-    integrate(field, sched, euler{}, wa, xa);
+    integrate_actions(field, sched, wa, xa, mask);
+  }
+  template <class Field>
+  static void integrate_actions(Field&& field,
+                                const shifted_schedule& sched,
+                                ode_workspace<backend>& wa,
+                                typename backend::view xa,
+                                const std::optional<typename backend::const_view>& mask) {
+    if (mask) integrate(field, sched, euler{}, wa, xa, *mask);
+    else integrate(field, sched, euler{}, wa, xa);
   }
 
   const mot<Scalar>* net_;
