@@ -171,7 +171,14 @@ class mot {
     prepare_action(ws, ta);
     prepare_video_doubled(ws, in.grid);
     embed_context(ws, in.text, in.proprio);
-    time_rows(ws, in.grid, in.t_video, ta, in.t_action);
+    // The action time rows of time_rows() (not time_rows itself: resizing its two-row / Sv-token video
+    // buffers to the three rows / 2·Sv tokens below would allocate on every call).
+    nn::detail::ensure_size(ws.t_a, 1);
+    ws.t_a(0) = in.t_action;
+    nn::detail::ensure_size(ws.tt_a, ta);
+    ws.tt_a.setZero();
+    nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
+    nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
     // Three video time rows: [0, t_video, t_cond]; conditioning frames ≥ 1 → row 2.
     nn::detail::ensure_size(ws.t_v, 3);
     ws.t_v << 0.0, in.t_video, t_cond;
