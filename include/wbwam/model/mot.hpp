@@ -53,6 +53,10 @@ template <class Scalar>
 struct action_cache {
   std::vector<nn::kv_cache<Scalar>> layers;
   matrix<Scalar> context;  ///< the action expert's context [L + 1, action_dim]
+  /// Per layer, the action blocks' cross-attention K/V of `context` (filled by prefill; they depend only on
+  /// the context). `action_step` uses them while `context_kv_of` equals `context`, else recomputes them.
+  std::vector<nn::kv_cache<Scalar>> context_kv;
+  matrix<Scalar> context_kv_of;
 };
 
 /// The MoT. Parameter names: "video.*" (patch_embedding, text_embedding.{0,2}, time_embedding,
@@ -87,6 +91,7 @@ class mot {
     matrix<Scalar> ctx, ctx_v, ctx_a, e_v, e0_v, e_a, e0_a;
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
     matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
+    std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
@@ -276,6 +281,8 @@ class mot {
       cache.layers[l].v = lw.v_;
     }
     cache.context = ws.ctx_a;
+    fill_context_kv(cache.context, cache.context_kv);
+    cache.context_kv_of = cache.context;
   }
 
   /// The no-video mode: a cache with no video K/V (every layer empty) and the action context, so that
@@ -289,6 +296,8 @@ class mot {
       kv.v.resize(0, inner_dim());
     }
     cache.context = ws.ctx_a;
+    fill_context_kv(cache.context, cache.context_kv);
+    cache.context_kv_of = cache.context;
   }
 
   /// Fast path, once per denoising step: the action expert alone, its queries attending to
@@ -316,6 +325,12 @@ class mot {
     nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
     act_in_.apply(action, ws.xa[0]);
+    // The text cross-attention K/V of the chunk's context: from the cache, or recomputed when the
+    // cache has none for this context (a cache assembled by hand).
+    const bool cached_ctx = cache.context_kv.size() == action_.size() && cache.context_kv_of.rows() == cache.context.rows() &&
+                            cache.context_kv_of.cols() == cache.context.cols() && cache.context_kv_of == cache.context;
+    if (!cached_ctx) fill_context_kv(cache.context, ws.context_kv);
+    const auto& ckv = cached_ctx ? cache.context_kv : ws.context_kv;
     for (std::size_t l = 0; l < action_.size(); ++l) {
       auto& lw = ws.layers[l];
       const auto& kv = cache.layers[l];
@@ -323,10 +338,10 @@ class mot {
       for (auto* b : {&lw.q, &lw.o}) nn::detail::ensure_shape(*b, ta, inner_dim());
       lw.k.topRows(c) = kv.k;
       lw.v_.topRows(c) = kv.v;
-      action_[l].attention_inputs(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q, lw.k.bottomRows(ta),
-                                  lw.v_.bottomRows(ta));
+      action_[l].attention_inputs_apply(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q, lw.k.bottomRows(ta),
+                                        lw.v_.bottomRows(ta));
       core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
-      action_[l].finish(lw.a, ws.xa[l], lw.o, ws.tt_a, cache.context, ws.xa[l + 1]);
+      action_[l].finish_apply(lw.a, ws.xa[l], lw.o, ws.tt_a, ckv[l].k, ckv[l].v, ws.xa[l + 1]);
     }
     act_out_.apply(ws.xa.back(), v_action);
   }
@@ -398,6 +413,15 @@ class mot {
       ws.rope_v.cos.bottomRows(n) = ws.rope_v.cos.topRows(n).eval();
       ws.rope_v.sin.bottomRows(n) = ws.rope_v.sin.topRows(n).eval();
       ws.rope_grid = video_grid{-2 - g.frames, g.height, g.width};  // marks the doubled table
+    }
+  }
+
+  // Every action block's cross-attention K/V of the action context.
+  void fill_context_kv(const matrix<Scalar>& context, std::vector<nn::kv_cache<Scalar>>& out) const {
+    if (out.size() != action_.size()) out.resize(action_.size());
+    for (std::size_t l = 0; l < action_.size(); ++l) {
+      for (auto* b : {&out[l].k, &out[l].v}) nn::detail::ensure_shape(*b, context.rows(), inner_dim());
+      action_[l].context_kv(context, out[l].k, out[l].v);
     }
   }
 

@@ -351,6 +351,28 @@ class cross_attention {
     o_.forward(ws.lo, ws.a, y);
   }
 
+  /// The context's keys and values k = RMSNorm(c W_kᵀ + b_k), v = c W_vᵀ + b_v, each [L, H·d_h]. They
+  /// depend only on the context, so a denoising loop over a fixed context computes them once.
+  void context_kv(cref<Scalar> context, mref<Scalar> k, mref<Scalar> v) const {
+    k_.apply(context, k);
+    norm_k_.apply(k, k);
+    v_.apply(context, v);
+  }
+
+  /// Inference forward with the context's K/V from `context_kv` (nothing cached for backward; the
+  /// workspace only lends scratch buffers). Equals `forward` on that context.
+  void apply_with_kv(workspace& ws, cref<Scalar> x, cref<Scalar> k, cref<Scalar> v, mref<Scalar> y) const {
+    const index_t s = x.rows();
+    detail::check_shape(k, v.rows(), inner_dim(), "cross_attention cached k");
+    detail::check_cols(v, inner_dim(), "cross_attention cached v");
+    detail::ensure_shape(ws.q, s, inner_dim());
+    detail::ensure_shape(ws.a, s, inner_dim());
+    q_.apply(x, ws.q);
+    norm_q_.apply(ws.q, ws.q);
+    core_.forward(ws.att, ws.q, k, v, nullptr, ws.a);
+    o_.apply(ws.a, y);
+  }
+
   /// dx [S, model_dim] and dcontext [L, context_dim] are overwritten (either may be empty to skip).
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx, mref<Scalar> dcontext) const {
     const index_t s = ws.q.rows(), l = ws.k.rows();

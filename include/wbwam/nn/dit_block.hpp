@@ -159,6 +159,61 @@ class dit_block {
     gated_residual<Scalar>(ws.f, ws.m, 5, tt, y);
   }
 
+  // --- inference halves (nothing is cached for backward; the workspace lends scratch buffers) ---
+
+  /// Inference `attention_inputs`: also leaves m = base + e0 in the workspace for `finish_apply`.
+  void attention_inputs_apply(workspace& ws,
+                              cref<Scalar> x,
+                              cref<Scalar> e0,
+                              const time_index& tt,
+                              const rope_table<Scalar>* rope,
+                              mref<Scalar> q,
+                              mref<Scalar> k,
+                              mref<Scalar> v) const {
+    const index_t s = x.rows(), d = cfg_.dim;
+    detail::check_cols(x, d, "dit_block x");
+    detail::ensure_shape(ws.h1, s, d);
+    detail::ensure_shape(ws.m, e0.rows(), 6 * d);
+    mod_.forward(e0, ws.m);
+    norm1_.apply(x, ws.h1);
+    modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.h1);
+    qkv_.apply(ws.h1, rope, q, k, v);
+  }
+
+  /// The cross-attention keys and values of a context (cross_attention::context_kv), [L, H·d_h] each.
+  void context_kv(cref<Scalar> context, mref<Scalar> k, mref<Scalar> v) const {
+    WBWAM_CHECK(has_cross_, "dit_block::context_kv: the block has no cross-attention");
+    cross_.context_kv(context, k, v);
+  }
+
+  /// Inference `finish` after `attention_inputs_apply`, with the cross-attention's context K/V
+  /// precomputed by `context_kv` (ignored without cross-attention). Equals `finish` on that context.
+  void finish_apply(workspace& ws,
+                    cref<Scalar> x,
+                    cref<Scalar> a,
+                    const time_index& tt,
+                    cref<Scalar> context_k,
+                    cref<Scalar> context_v,
+                    mref<Scalar> y) const {
+    const index_t s = x.rows(), d = cfg_.dim;
+    detail::check_shape(y, s, d, "dit_block y");
+    detail::check_shape(a, s, inner_dim(), "dit_block attention output");
+    for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.h2}) detail::ensure_shape(*b, s, d);
+    o_.apply(a, ws.ao);
+    ws.x1 = x;
+    gated_residual<Scalar>(ws.ao, ws.m, 2, tt, ws.x1);
+    if (has_cross_) {
+      norm3_.apply(ws.x1, ws.h3);
+      cross_.apply_with_kv(ws.ca, ws.h3, context_k, context_v, ws.c);
+      ws.x1 += ws.c;
+    }
+    norm2_.apply(ws.x1, ws.h2);
+    modulate<Scalar>(ws.h2, ws.m, 3, tt, ws.h2);
+    ffn_.apply(ws.h2, ws.ao, ws.ff.h);
+    y = ws.x1;
+    gated_residual<Scalar>(ws.ao, ws.m, 5, tt, y);
+  }
+
   /// Backward of `finish`: dy → dx_residual = ∂L/∂x along the residual path (overwritten),
   /// da = ∂L/∂a (overwritten), dcontext += ∂L/∂context. Starts this block's ∂m accumulation.
   void finish_backward(workspace& ws,

@@ -13,10 +13,13 @@ namespace wbwam::nn::detail {
 using mask_row_t = decltype(std::declval<const mask_matrix&>().row(0));
 
 /// Masked row softmax in place: entries with mask false get probability 0; a row with no allowed
-/// entry becomes all zeros (the query attends to nothing, its output is 0).
+/// entry becomes all zeros (the query attends to nothing, its output is 0). The exponentials run
+/// vectorised over the whole row (masked entries are exponentiated at 0 and then zeroed), so a mask
+/// costs a select, not a scalar exp per entry.
 template <class Row, class MaskRow>
 void masked_softmax_row(Row row, const MaskRow* mask_row) {
   using Scalar = typename Row::Scalar;
+  static_assert(Row::InnerStrideAtCompileTime == 1, "masked_softmax_row: expected a contiguous row");
   constexpr Scalar neg_inf = -std::numeric_limits<Scalar>::infinity();
   if (mask_row == nullptr) {
     const Scalar mx = row.maxCoeff();
@@ -24,12 +27,18 @@ void masked_softmax_row(Row row, const MaskRow* mask_row) {
     row /= row.sum();
     return;
   }
-  const Scalar mx = mask_row->array().select(row.array(), neg_inf).maxCoeff();
+  const index_t n = row.size();
+  Scalar* r = row.data();
+  const bool* m = mask_row->data();
+  Scalar mx = neg_inf;
+  for (index_t j = 0; j < n; ++j) mx = m[j] && r[j] > mx ? r[j] : mx;
   if (mx == neg_inf) {
     row.setZero();
     return;
   }
-  row = mask_row->array().select((row.array() - mx).exp(), Scalar(0));
+  for (index_t j = 0; j < n; ++j) r[j] = m[j] ? r[j] - mx : Scalar(0);
+  row = row.array().exp();
+  for (index_t j = 0; j < n; ++j) r[j] = m[j] ? r[j] : Scalar(0);
   row /= row.sum();
 }
 
