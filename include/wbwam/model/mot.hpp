@@ -57,6 +57,10 @@ struct action_cache {
   /// the context). `action_step` uses them while `context_kv_of` equals `context`, else recomputes them.
   std::vector<nn::kv_cache<Scalar>> context_kv;
   matrix<Scalar> context_kv_of;
+  /// The action expert's weights packed for the steps (nn::dit_block::pack; filled by prefill, a
+  /// snapshot like the K/V: prefill again after changing weights). Empty: the steps use the weights.
+  std::vector<typename nn::dit_block<Scalar>::packed> blocks;
+  typename nn::linear<Scalar>::packed action_in, action_out;
 };
 
 /// The MoT. Parameter names: "video.*" (patch_embedding, text_embedding.{0,2}, time_embedding,
@@ -92,6 +96,7 @@ class mot {
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
     matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
     std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
+    nn::vector<Scalar> scratch;                      // packed inputs of action_step's packed products
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
@@ -283,6 +288,7 @@ class mot {
     cache.context = ws.ctx_a;
     fill_context_kv(cache.context, cache.context_kv);
     cache.context_kv_of = cache.context;
+    pack_action_expert(cache);
   }
 
   /// The no-video mode: a cache with no video K/V (every layer empty) and the action context, so that
@@ -298,6 +304,7 @@ class mot {
     cache.context = ws.ctx_a;
     fill_context_kv(cache.context, cache.context_kv);
     cache.context_kv_of = cache.context;
+    pack_action_expert(cache);
   }
 
   /// Fast path, once per denoising step: the action expert alone, its queries attending to
@@ -324,7 +331,11 @@ class mot {
     nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
     nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
-    act_in_.apply(action, ws.xa[0]);
+    const bool packed = cache.blocks.size() == action_.size() && !cache.action_in.empty() && !cache.action_out.empty();
+    if (packed)
+      act_in_.apply(cache.action_in, action, ws.xa[0], ws.scratch);
+    else
+      act_in_.apply(action, ws.xa[0]);
     // The text cross-attention K/V of the chunk's context: from the cache, or recomputed when the
     // cache has none for this context (a cache assembled by hand).
     const bool cached_ctx = cache.context_kv.size() == action_.size() && cache.context_kv_of.rows() == cache.context.rows() &&
@@ -338,12 +349,16 @@ class mot {
       for (auto* b : {&lw.q, &lw.o}) nn::detail::ensure_shape(*b, ta, inner_dim());
       lw.k.topRows(c) = kv.k;
       lw.v_.topRows(c) = kv.v;
+      const auto* pk = packed ? &cache.blocks[l] : nullptr;
       action_[l].attention_inputs_apply(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q, lw.k.bottomRows(ta),
-                                        lw.v_.bottomRows(ta));
+                                        lw.v_.bottomRows(ta), pk);
       core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
-      action_[l].finish_apply(lw.a, ws.xa[l], lw.o, ws.tt_a, ckv[l].k, ckv[l].v, ws.xa[l + 1]);
+      action_[l].finish_apply(lw.a, ws.xa[l], lw.o, ws.tt_a, ckv[l].k, ckv[l].v, ws.xa[l + 1], pk);
     }
-    act_out_.apply(ws.xa.back(), v_action);
+    if (packed)
+      act_out_.apply(cache.action_out, ws.xa.back(), v_action, ws.scratch);
+    else
+      act_out_.apply(ws.xa.back(), v_action);
   }
 
  private:
@@ -414,6 +429,14 @@ class mot {
       ws.rope_v.sin.bottomRows(n) = ws.rope_v.sin.topRows(n).eval();
       ws.rope_grid = video_grid{-2 - g.frames, g.height, g.width};  // marks the doubled table
     }
+  }
+
+  // The action expert's packed weights for action_step.
+  void pack_action_expert(action_cache<Scalar>& cache) const {
+    if (cache.blocks.size() != action_.size()) cache.blocks.resize(action_.size());
+    for (std::size_t l = 0; l < action_.size(); ++l) action_[l].pack(cache.blocks[l]);
+    act_in_.pack(cache.action_in);
+    act_out_.pack(cache.action_out);
   }
 
   // Every action block's cross-attention K/V of the action context.

@@ -137,6 +137,34 @@ class qkv_projection {
     v_.apply(x, v);
   }
 
+  /// The three projections packed for repeated inference (linear::pack).
+  struct packed {
+    typename linear<Scalar>::packed q, k, v;
+  };
+  void pack(packed& p) const {
+    q_.pack(p.q);
+    k_.pack(p.k);
+    v_.pack(p.v);
+  }
+  /// `apply` with packed projections; `scratch` holds the packed x.
+  void apply(const packed& p,
+             cref<Scalar> x,
+             const rope_table<Scalar>* rope,
+             mref<Scalar> q,
+             mref<Scalar> k,
+             mref<Scalar> v,
+             vector<Scalar>& scratch) const {
+    q_.apply(p.q, x, q, scratch);
+    norm_q_.apply(q, q);
+    k_.apply(p.k, x, k, scratch);
+    norm_k_.apply(k, k);
+    if (rope) {
+      rope_apply(*rope, q);
+      rope_apply(*rope, k);
+    }
+    v_.apply(p.v, x, v, scratch);
+  }
+
   void forward(workspace& ws,
                cref<Scalar> x,
                const rope_table<Scalar>* rope,
@@ -305,6 +333,7 @@ class cross_attention {
     typename rms_norm<Scalar>::workspace nq, nk;
     typename sdpa<Scalar>::workspace att;
     matrix<Scalar> qr, kr, q, k, v, a, da, dq, dk, dv, dqr, dkr, dca;
+    vector<Scalar> scratch;  // packed inputs of the packed inference path
   };
 
   cross_attention() = default;
@@ -359,18 +388,35 @@ class cross_attention {
     v_.apply(context, v);
   }
 
+  /// The query and output projections packed for repeated inference (linear::pack).
+  struct packed {
+    typename linear<Scalar>::packed q, o;
+  };
+  void pack(packed& p) const {
+    q_.pack(p.q);
+    o_.pack(p.o);
+  }
+
   /// Inference forward with the context's K/V from `context_kv` (nothing cached for backward; the
-  /// workspace only lends scratch buffers). Equals `forward` on that context.
-  void apply_with_kv(workspace& ws, cref<Scalar> x, cref<Scalar> k, cref<Scalar> v, mref<Scalar> y) const {
+  /// workspace only lends scratch buffers), optionally with packed projections. Equals `forward`
+  /// on that context.
+  void apply_with_kv(
+      workspace& ws, cref<Scalar> x, cref<Scalar> k, cref<Scalar> v, mref<Scalar> y, const packed* p = nullptr) const {
     const index_t s = x.rows();
     detail::check_shape(k, v.rows(), inner_dim(), "cross_attention cached k");
     detail::check_cols(v, inner_dim(), "cross_attention cached v");
     detail::ensure_shape(ws.q, s, inner_dim());
     detail::ensure_shape(ws.a, s, inner_dim());
-    q_.apply(x, ws.q);
+    if (p)
+      q_.apply(p->q, x, ws.q, ws.scratch);
+    else
+      q_.apply(x, ws.q);
     norm_q_.apply(ws.q, ws.q);
     core_.forward(ws.att, ws.q, k, v, nullptr, ws.a);
-    o_.apply(ws.a, y);
+    if (p)
+      o_.apply(p->o, ws.a, y, ws.scratch);
+    else
+      o_.apply(ws.a, y);
   }
 
   /// dx [S, model_dim] and dcontext [L, context_dim] are overwritten (either may be empty to skip).

@@ -40,6 +40,16 @@ class dit_block {
     typename feed_forward<Scalar>::workspace ff;
     matrix<Scalar> m, dm, h1, u1, q, k, v, a, ao, x1, h3, c, x2, h2, u2, f;
     matrix<Scalar> g, du, dh, dx1, dx2, dc, da, dao, dq, dk, dv;
+    vector<Scalar> scratch;  // packed inputs of the packed inference path
+  };
+
+  /// Every projection of the block packed for repeated inference (`pack`, then the `*_apply`
+  /// halves with it). A snapshot of the weights: repack after they change.
+  struct packed {
+    typename qkv_projection<Scalar>::packed qkv;
+    typename linear<Scalar>::packed o;
+    typename nn::cross_attention<Scalar>::packed cross;
+    typename feed_forward<Scalar>::packed ffn;
   };
 
   dit_block() = default;
@@ -161,7 +171,15 @@ class dit_block {
 
   // --- inference halves (nothing is cached for backward; the workspace lends scratch buffers) ---
 
-  /// Inference `attention_inputs`: also leaves m = base + e0 in the workspace for `finish_apply`.
+  void pack(packed& p) const {
+    qkv_.pack(p.qkv);
+    o_.pack(p.o);
+    if (has_cross_) cross_.pack(p.cross);
+    ffn_.pack(p.ffn);
+  }
+
+  /// Inference `attention_inputs` (optionally with the packed weights of `pack`): also leaves
+  /// m = base + e0 in the workspace for `finish_apply`.
   void attention_inputs_apply(workspace& ws,
                               cref<Scalar> x,
                               cref<Scalar> e0,
@@ -169,7 +187,8 @@ class dit_block {
                               const rope_table<Scalar>* rope,
                               mref<Scalar> q,
                               mref<Scalar> k,
-                              mref<Scalar> v) const {
+                              mref<Scalar> v,
+                              const packed* p = nullptr) const {
     const index_t s = x.rows(), d = cfg_.dim;
     detail::check_cols(x, d, "dit_block x");
     detail::ensure_shape(ws.h1, s, d);
@@ -177,7 +196,10 @@ class dit_block {
     mod_.forward(e0, ws.m);
     norm1_.apply(x, ws.h1);
     modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.h1);
-    qkv_.apply(ws.h1, rope, q, k, v);
+    if (p)
+      qkv_.apply(p->qkv, ws.h1, rope, q, k, v, ws.scratch);
+    else
+      qkv_.apply(ws.h1, rope, q, k, v);
   }
 
   /// The cross-attention keys and values of a context (cross_attention::context_kv), [L, H·d_h] each.
@@ -194,22 +216,29 @@ class dit_block {
                     const time_index& tt,
                     cref<Scalar> context_k,
                     cref<Scalar> context_v,
-                    mref<Scalar> y) const {
+                    mref<Scalar> y,
+                    const packed* p = nullptr) const {
     const index_t s = x.rows(), d = cfg_.dim;
     detail::check_shape(y, s, d, "dit_block y");
     detail::check_shape(a, s, inner_dim(), "dit_block attention output");
     for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.h2}) detail::ensure_shape(*b, s, d);
-    o_.apply(a, ws.ao);
+    if (p)
+      o_.apply(p->o, a, ws.ao, ws.scratch);
+    else
+      o_.apply(a, ws.ao);
     ws.x1 = x;
     gated_residual<Scalar>(ws.ao, ws.m, 2, tt, ws.x1);
     if (has_cross_) {
       norm3_.apply(ws.x1, ws.h3);
-      cross_.apply_with_kv(ws.ca, ws.h3, context_k, context_v, ws.c);
+      cross_.apply_with_kv(ws.ca, ws.h3, context_k, context_v, ws.c, p ? &p->cross : nullptr);
       ws.x1 += ws.c;
     }
     norm2_.apply(ws.x1, ws.h2);
     modulate<Scalar>(ws.h2, ws.m, 3, tt, ws.h2);
-    ffn_.apply(ws.h2, ws.ao, ws.ff.h);
+    if (p)
+      ffn_.apply(p->ffn, ws.h2, ws.ao, ws.ff.h, ws.scratch);
+    else
+      ffn_.apply(ws.h2, ws.ao, ws.ff.h);
     y = ws.x1;
     gated_residual<Scalar>(ws.ao, ws.m, 5, tt, y);
   }

@@ -44,6 +44,21 @@ class feed_forward {
     act_.apply(scratch, scratch);
     fc2_.apply(scratch, y);
   }
+  /// Both layers packed for repeated inference (linear::pack).
+  struct packed {
+    typename linear<Scalar>::packed fc1, fc2;
+  };
+  void pack(packed& p) const {
+    fc1_.pack(p.fc1);
+    fc2_.pack(p.fc2);
+  }
+  /// `apply` with packed layers; `hidden` [S, hidden] and `scratch` are scratch buffers.
+  void apply(const packed& p, cref<Scalar> x, mref<Scalar> y, matrix<Scalar>& hidden, vector<Scalar>& scratch) const {
+    detail::ensure_shape(hidden, x.rows(), hidden_dim());
+    fc1_.apply(p.fc1, x, hidden, scratch);
+    act_.apply(hidden, hidden);
+    fc2_.apply(p.fc2, hidden, y, scratch);
+  }
   /// Inference forward with a local scratch buffer (allocates); hot loops use the 3-argument overload.
   void apply(cref<Scalar> x, mref<Scalar> y) const {
     matrix<Scalar> scratch;

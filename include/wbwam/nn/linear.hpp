@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "wbwam/nn/detail/packed_gemm.hpp"
 #include "wbwam/nn/module.hpp"
 #include "wbwam/nn/parameters.hpp"
 
@@ -54,6 +55,16 @@ class linear {
     detail::check_shape(y, x.rows(), out_, "linear output");
     y.noalias() = x * weight_->value.transpose();
     if (bias_) y.rowwise() += bias_->row();
+  }
+
+  /// W and b packed once for repeated inference calls (a snapshot: repack after the weights change).
+  using packed = detail::packed_weight<Scalar>;
+  void pack(packed& p) const { detail::pack_weight(weight_->value, bias_ ? &bias_->value : nullptr, p); }
+  /// `apply` with the packed weights of `pack`; `scratch` holds the packed x (sized on first use).
+  void apply(const packed& p, cref<Scalar> x, mref<Scalar> y, vector<Scalar>& scratch) const {
+    WBWAM_CHECK(p.out == out_ && p.in == in_, "linear: packed weights of [", p.out, ", ", p.in, "], expected [", out_,
+                ", ", in_, "]");
+    detail::packed_apply(p, x, y, scratch);
   }
 
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
