@@ -12,11 +12,20 @@ Prints the median wall time of each (float32, eager mode).
 """
 import argparse
 import math
+import os
 import statistics
+import sys
 import time
 
-import torch
-import torch.nn.functional as F
+# Debian's torch is built with BLAS_INFO=generic, so torch.set_num_threads does not reach OpenBLAS,
+# whose own pool would otherwise use every core for the larger products: pin it to --threads
+# before torch loads it, so that "--threads 1" really is one thread.
+_pre = argparse.ArgumentParser(add_help=False)
+_pre.add_argument("--threads", type=int, default=1)
+os.environ["OPENBLAS_NUM_THREADS"] = str(_pre.parse_known_args(sys.argv[1:])[0].threads)
+
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
 
 VD, VF, AD, AF, HEADS, HD, LAYERS = 256, 1024, 128, 512, 4, 32, 4
 LAT, ACT, PROP, TXT, FREQ = 48, 96, 96, 256, 256
@@ -141,12 +150,16 @@ class Mot:
         k = self.rope(self.rms(self.lin(u, n + ".self_attn.k"), n + ".self_attn.norm_k"), rope)
         return q, k, self.lin(u, n + ".self_attn.v")
 
-    def block_out(self, n, x, a, m, ctx):
+    def context_kv(self, n, ctx):  # the cross-attention K/V of a context (constant over a chunk)
+        c = n + ".cross_attn"
+        return self.rms(self.lin(ctx, c + ".k"), c + ".norm_k"), self.lin(ctx, c + ".v")
+
+    def block_out(self, n, x, a, m, ctx, ctx_kv=None):
         x = x + self.lin(a, n + ".self_attn.o") * m[:, :, 2]
         h = F.layer_norm(x, (x.shape[-1],), self.p[n + ".norm3.weight"], self.p[n + ".norm3.bias"], EPS)
         c = n + ".cross_attn"
-        x = x + self.lin(self.sdpa(self.rms(self.lin(h, c + ".q"), c + ".norm_q"),
-                                   self.rms(self.lin(ctx, c + ".k"), c + ".norm_k"), self.lin(ctx, c + ".v")), c + ".o")
+        ck, cv = ctx_kv if ctx_kv is not None else self.context_kv(n, ctx)
+        x = x + self.lin(self.sdpa(self.rms(self.lin(h, c + ".q"), c + ".norm_q"), ck, cv), c + ".o")
         u = F.layer_norm(x, (x.shape[-1],), eps=EPS) * (1 + m[:, :, 4]) + m[:, :, 3]
         return x + self.mlp(u, n + ".ffn") * m[:, :, 5]
 
@@ -193,9 +206,12 @@ class Mot:
             q, k, v = self.block_in(n, x, m, rope0)
             cache.append((k, v))
             x = self.block_out(n, x, self.sdpa(q, k, v), m, ctx_v)
-        return cache, ctx_a
+        # the action blocks' text cross-attention K/V, once per chunk (as wbwam's action_cache)
+        ctx_kv = [self.context_kv(f"action.blocks.{l}", ctx_a) for l in range(LAYERS)]
+        return cache, (ctx_a, ctx_kv)
 
-    def action_step(self, cache, ctx_a, a, t):
+    def action_step(self, cache, ctx, a, t):
+        ctx_a, ctx_kv = ctx
         _, e0 = self.time("action.", torch.full((1, 1), t))
         tt = torch.zeros(a.shape[1], dtype=torch.long)
         x = self.lin(a, "action.action_embedding")
@@ -204,7 +220,7 @@ class Mot:
             m = self.mods(n, e0, tt)
             q, k, v = self.block_in(n, x, m, self.rope_a)
             kc, vc = cache[l]
-            x = self.block_out(n, x, self.sdpa(q, torch.cat([kc, k], 1), torch.cat([vc, v], 1)), m, ctx_a)
+            x = self.block_out(n, x, self.sdpa(q, torch.cat([kc, k], 1), torch.cat([vc, v], 1)), m, ctx_a, ctx_kv[l])
         return self.lin(x, "action.head")
 
 
@@ -284,7 +300,8 @@ def main():
                 a = a + (sigma[k + 1] - sigma[k]) * net.action_step(c, ca, a, 1000.0 * sigma[k])
 
     n_params = sum(t.numel() for t in params.values())
-    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, {n_params / 1e6:.2f} M parameters")
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()} (OPENBLAS_NUM_THREADS "
+          f"{os.environ['OPENBLAS_NUM_THREADS']}), {n_params / 1e6:.2f} M parameters")
     print(f"training_step_batch16_ms {1e3 * median_time(train_step, args.repeats):.1f}")
     print(f"denoise20_cached_ms {1e3 * median_time(denoise, 4 * args.repeats):.2f}")
     print(f"prefill_and_denoise20_ms {1e3 * median_time(prefill_and_denoise, 4 * args.repeats):.2f}")
