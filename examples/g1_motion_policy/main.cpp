@@ -65,8 +65,8 @@ constexpr index_t stats_dim = index_t(L::offset<"root"> + L::size<"root">);  // 
 // ---------------------------------------------------------------------------------------------
 
 struct options {
-  long steps = 1500;
-  long batch = 8;
+  long steps = 4000;
+  long batch = 16;
   double lr = 1e-3;
   long warmup = 100;
   double clip = 1.0;
@@ -88,8 +88,8 @@ struct options {
 void usage(std::FILE* f) {
   std::fprintf(f,
                "usage: g1_motion_policy [options]\n"
-               "  --steps N          optimiser steps (default 1500; --quick: 60)\n"
-               "  --batch N          windows per step (default 8; --quick: 4)\n"
+               "  --steps N          optimiser steps (default 4000; --quick: 100)\n"
+               "  --batch N          windows per step (default 16; --quick: 4)\n"
                "  --lr X             peak AdamW learning rate (default 1e-3)\n"
                "  --warmup N         linear warmup steps before the cosine decay (default 100; --quick: 10)\n"
                "  --clip X           gradient clipping by global norm (default 1.0)\n"
@@ -164,30 +164,48 @@ options parse_options(int argc, char** argv) {
     given.emplace_back(a, value);
   }
   if (o.quick) {
-    o.steps = 60;
+    o.steps = 100;
     o.batch = 4;
     o.warmup = 10;
     o.log_every = 20;
   }
   for (const auto& [a, v] : given) {
-    if (a == "--steps") o.steps = parse_long(a, v, 1, 10'000'000);
-    else if (a == "--batch") o.batch = parse_long(a, v, 1, 4096);
-    else if (a == "--lr") o.lr = parse_double(a, v, 0, 1, true);
-    else if (a == "--warmup") o.warmup = parse_long(a, v, 0, 10'000'000);
-    else if (a == "--clip") o.clip = parse_double(a, v, 0, 1e9, true);
-    else if (a == "--lambda-fk") o.lambda_fk = parse_double(a, v, 0, 1e6);
-    else if (a == "--action-dim") o.action_dim = parse_long(a, v, 1, 4096);
-    else if (a == "--layers") o.layers = parse_long(a, v, 1, 64);
-    else if (a == "--heads") o.heads = parse_long(a, v, 1, 64);
-    else if (a == "--head-dim") o.head_dim = parse_long(a, v, 6, 1024);
-    else if (a == "--text-dim") o.text_dim = parse_long(a, v, 1, 4096);
-    else if (a == "--eval-fraction") o.eval_fraction = parse_double(a, v, 0, 0.9, true);
-    else if (a == "--denoise-steps") o.denoise_steps = parse_long(a, v, 1, 10'000);
-    else if (a == "--log-every") o.log_every = parse_long(a, v, 1, 10'000'000);
-    else if (a == "--seed") o.seed = static_cast<std::uint64_t>(parse_long(a, v, 0, 0x7fffffffL));
-    else if (a == "--data") o.data_dir = v;
-    else if (a == "--out") o.out_dir = v;
-    else bad_option("unknown option '" + a + "'");
+    if (a == "--steps")
+      o.steps = parse_long(a, v, 1, 10'000'000);
+    else if (a == "--batch")
+      o.batch = parse_long(a, v, 1, 4096);
+    else if (a == "--lr")
+      o.lr = parse_double(a, v, 0, 1, true);
+    else if (a == "--warmup")
+      o.warmup = parse_long(a, v, 0, 10'000'000);
+    else if (a == "--clip")
+      o.clip = parse_double(a, v, 0, 1e9, true);
+    else if (a == "--lambda-fk")
+      o.lambda_fk = parse_double(a, v, 0, 1e6);
+    else if (a == "--action-dim")
+      o.action_dim = parse_long(a, v, 1, 4096);
+    else if (a == "--layers")
+      o.layers = parse_long(a, v, 1, 64);
+    else if (a == "--heads")
+      o.heads = parse_long(a, v, 1, 64);
+    else if (a == "--head-dim")
+      o.head_dim = parse_long(a, v, 6, 1024);
+    else if (a == "--text-dim")
+      o.text_dim = parse_long(a, v, 1, 4096);
+    else if (a == "--eval-fraction")
+      o.eval_fraction = parse_double(a, v, 0, 0.9, true);
+    else if (a == "--denoise-steps")
+      o.denoise_steps = parse_long(a, v, 1, 10'000);
+    else if (a == "--log-every")
+      o.log_every = parse_long(a, v, 1, 10'000'000);
+    else if (a == "--seed")
+      o.seed = static_cast<std::uint64_t>(parse_long(a, v, 0, 0x7fffffffL));
+    else if (a == "--data")
+      o.data_dir = v;
+    else if (a == "--out")
+      o.out_dir = v;
+    else
+      bad_option("unknown option '" + a + "'");
   }
   if (o.warmup > o.steps) bad_option("option --warmup: expected at most --steps (" + std::to_string(o.steps) + ")");
   return o;
@@ -257,11 +275,12 @@ int run(const options& o) {
   }
   // 2. Windows. Training: every start k whose 33 frames lie before the split. Held out: chunk starts
   // at the split and then every 20 steps (the executed part of a chunk), while 20 executed steps fit.
-  std::vector<window> train, eval;
+  std::vector<window> train, eval, seen;  // seen: a subset of the training windows, evaluated the same way
   for (std::size_t c = 0; c < clips.size(); ++c) {
     const index_t n = clips[c].c20.frames(), s = clips[c].split;
     for (index_t k = 0; k + horizon <= s - 1; ++k) train.push_back({c, k});
     for (index_t k = s; k + executed <= n - 1; k += executed) eval.push_back({c, k});
+    for (index_t k = 0; k + horizon <= s - 1; k += 4 * executed) seen.push_back({c, k});
   }
   WBWAM_CHECK(!train.empty() && !eval.empty(), "g1_motion_policy: expected training and held-out windows, got ",
               train.size(), " and ", eval.size(), " (change --eval-fraction)");
@@ -271,16 +290,19 @@ int run(const options& o) {
     const std::array<sample_annotation<L>, 1> ann{g1_annotation(g1_source::text_body)};
     build_action_mask<L, eigen_backend<Scalar>>(eigen_backend<Scalar>::map_chunk(mask), ann);
   }
-  std::printf("data: %zu clips (%ld frames at 30/60 Hz) -> %.1f s at %.0f Hz (linear interpolation)\n", clips.size(),
-              native_frames, [&] {
-                double s = 0;
-                for (const auto& c : clips) s += c.c20.duration();
-                return s;
-              }(),
-              control_rate);
-  std::printf("windows: %zu training (32-step chunks, stride 1, first %.0f%% of each clip), %zu held out (last %.0f%%, "
-              "chunk starts every %ld steps)\n",
-              train.size(), 100 * (1 - o.eval_fraction), eval.size(), 100 * o.eval_fraction, long(executed));
+  std::printf(
+      "data: %zu clips (%ld frames at 30/60 Hz) -> %.1f s at %.0f Hz (linear interpolation)\n", clips.size(),
+      native_frames,
+      [&] {
+        double s = 0;
+        for (const auto& c : clips) s += c.c20.duration();
+        return s;
+      }(),
+      control_rate);
+  std::printf(
+      "windows: %zu training (32-step chunks, stride 1, first %.0f%% of each clip), %zu held out (last %.0f%%, "
+      "chunk starts every %ld steps)\n",
+      train.size(), 100 * (1 - o.eval_fraction), eval.size(), 100 * o.eval_fraction, long(executed));
 
   // 3. Normalization: q01/q99 step-wise stats over the training windows' annotated dims (body + root,
   // mask-aware: the hands and padding have no valid entry and pass through as 0), and per-dim stats
@@ -369,9 +391,10 @@ int run(const options& o) {
     s.proprio.array() *= mask.row(0).array();  // padded / invalid state dims zeroed
   };
 
-  std::printf("training: %ld steps, batch %ld, AdamW lr %.1e (warmup %ld, cosine to %.1e), clip %.1f, "
-              "lambda_fk %.2f (FK weight 0.05 inside)\n",
-              o.steps, o.batch, o.lr, o.warmup, 0.1 * o.lr, o.clip, o.lambda_fk);
+  std::printf(
+      "training: %ld steps, batch %ld, AdamW lr %.1e (warmup %ld, cosine to %.1e), clip %.1f, "
+      "lambda_fk %.2f (FK weight 0.05 inside)\n",
+      o.steps, o.batch, o.lr, o.warmup, 0.1 * o.lr, o.clip, o.lambda_fk);
   std::printf("%8s %12s %12s %10s %9s\n", "step", "loss_action", "loss_fk", "grad_norm", "time_s");
   const auto t_train = clock_type::now();
   double avg_action = 0, avg_fk = 0, avg_norm = 0;
@@ -383,8 +406,7 @@ int run(const options& o) {
       const auto pick = std::min(train.size() - 1, static_cast<std::size_t>(uniform01(g_data) * double(train.size())));
       const window& w = train[pick];
       fill_slot(s, w);
-      batch.push_back(
-          {dummy_video, dummy_grid, false, s.action, mask, clips[w.clip].text, s.proprio});
+      batch.push_back({dummy_video, dummy_grid, false, s.action, mask, clips[w.clip].text, s.proprio});
       targets.emplace_back(s.target);
     }
     fk.targets = targets;
@@ -423,7 +445,7 @@ int run(const options& o) {
   const mat frame0 = dummy_video.topRows(1);
   const robot g1{};
   robot::data_type fk_pred(g1), fk_true(g1), fk_hold(g1);
-  error_sums model_err, hold_err;
+  error_sums model_err, hold_err, seen_model_err, seen_hold_err;
   double max_padding = 0;
   sample_slot s;
   Eigen::Matrix<double, 29, 1> q_pred, q_true, q_hold;
@@ -446,59 +468,69 @@ int run(const options& o) {
       ++e.link_n_q[quarter];
     }
   };
-  for (const window& w : eval) {
-    const clip_data& c = clips[w.clip];
-    s.proprio = c.rows.row(w.k);  // the observation: the state at the chunk start (and the label)
-    state_norm.normalize(s.proprio);
-    s.proprio.array() *= mask.row(0).array();
-    const model::inference_inputs<Scalar> in{frame0, dummy_grid, c.text, s.proprio, horizon, &mask};
-    engine.run(model::inference_mode::no_video, in, iopt, out);
-    max_padding = std::max(max_padding, static_cast<double>(
-                                            (out.action.array() * (1 - mask.array())).abs().maxCoeff()));
-    chunk = out.action;
-    action_norm.unnormalize(chunk);
-    q_hold = c.c20.joints.row(w.k).transpose();
-    for (index_t j = 0; j < executed; ++j) {
-      g1::body_sdk_from_action(chunk.row(j).cast<double>(), q_pred);
-      q_true = c.c20.joints.row(w.k + 1 + j).transpose();
-      forward_kinematics(g1, fk_true, q_true, fk_model.frames());
-      add(model_err, q_pred, fk_pred, j);
-      add(hold_err, q_hold, fk_hold, j);
+  auto evaluate = [&](const std::vector<window>& windows, error_sums& model_err, error_sums& hold_err) {
+    for (const window& w : windows) {
+      const clip_data& c = clips[w.clip];
+      s.proprio = c.rows.row(w.k);  // the observation: the state at the chunk start (and the label)
+      state_norm.normalize(s.proprio);
+      s.proprio.array() *= mask.row(0).array();
+      const model::inference_inputs<Scalar> in{frame0, dummy_grid, c.text, s.proprio, horizon, &mask};
+      engine.run(model::inference_mode::no_video, in, iopt, out);
+      max_padding =
+          std::max(max_padding, static_cast<double>((out.action.array() * (1 - mask.array())).abs().maxCoeff()));
+      chunk = out.action;
+      action_norm.unnormalize(chunk);
+      q_hold = c.c20.joints.row(w.k).transpose();
+      for (index_t j = 0; j < executed; ++j) {
+        g1::body_sdk_from_action(chunk.row(j).cast<double>(), q_pred);
+        q_true = c.c20.joints.row(w.k + 1 + j).transpose();
+        forward_kinematics(g1, fk_true, q_true, fk_model.frames());
+        add(model_err, q_pred, fk_pred, j);
+        add(hold_err, q_hold, fk_hold, j);
+      }
     }
-  }
+  };
+  evaluate(eval, model_err, hold_err);
+  evaluate(seen, seen_model_err, seen_hold_err);
   const double eval_s = seconds_since(t_eval);
 
-  std::printf("\nheld-out evaluation: %zu chunks x %ld executed steps (%.0f Hz), %ld denoising steps, no_video; "
-              "max |padded/invalid dim| = %g\n",
-              eval.size(), long(executed), control_rate, o.denoise_steps, max_padding);
+  std::printf(
+      "\nheld-out evaluation: %zu chunks x %ld executed steps (%.0f Hz), %ld denoising steps, no_video; "
+      "max |padded/invalid dim| = %g\n",
+      eval.size(), long(executed), control_rate, o.denoise_steps, max_padding);
   std::printf("FK error: position of the %zu FK-loss links in the pelvis frame (G1 rev_1_0)\n", fk_link_count);
-  std::printf("| %-30s | %16s | %19s | %18s |\n", "policy", "joint RMSE [rad]", "FK mean error [mm]",
+  std::printf("| %-34s | %16s | %19s | %18s |\n", "policy", "joint RMSE [rad]", "FK mean error [mm]",
               "FK RMS error [mm]");
-  std::printf("|%s|%s|%s|%s|\n", std::string(32, '-').c_str(), std::string(18, '-').c_str(),
+  std::printf("|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(18, '-').c_str(),
               std::string(21, '-').c_str(), std::string(20, '-').c_str());
   auto line = [&](const char* name, const error_sums& e) {
-    std::printf("| %-30s | %16.4f | %19.1f | %18.1f |\n", name, std::sqrt(e.joint_sq / double(e.joint_n)),
+    std::printf("| %-34s | %16.4f | %19.1f | %18.1f |\n", name, std::sqrt(e.joint_sq / double(e.joint_n)),
                 e.link_mm / double(e.link_n), std::sqrt(e.link_sq_mm / double(e.link_n)));
   };
-  line("MoT (this run)", model_err);
-  line("hold chunk-start pose", hold_err);
-  std::printf("\nby executed step (joint RMSE [rad] / FK mean error [mm]):\n");
-  std::printf("| %-30s |", "policy");
+  line("held out: MoT (this run)", model_err);
+  line("held out: hold chunk-start pose", hold_err);
+  line("seen in training: MoT", seen_model_err);
+  line("seen in training: hold pose", seen_hold_err);
+  std::printf("(\"seen in training\": %zu training windows, chunk starts every %ld steps, for comparison only)\n",
+              seen.size(), long(4 * executed));
+  std::printf("\nheld out, by executed step (joint RMSE [rad] / FK mean error [mm]):\n");
+  std::printf("| %-34s |", "policy");
   for (int q = 0; q < 4; ++q) std::printf("     steps %2d-%-2d     |", q * 5 + 1, q * 5 + 5);
-  std::printf("\n|%s|", std::string(32, '-').c_str());
+  std::printf("\n|%s|", std::string(36, '-').c_str());
   for (int q = 0; q < 4; ++q) std::printf("%s|", std::string(21, '-').c_str());
   std::printf("\n");
   auto quarters = [&](const char* name, const error_sums& e) {
-    std::printf("| %-30s |", name);
+    std::printf("| %-34s |", name);
     for (std::size_t q = 0; q < 4; ++q)
       std::printf(" %8.4f / %8.1f |", std::sqrt(e.joint_sq_q[q] / double(e.joint_n_q[q])),
                   e.link_mm_q[q] / double(e.link_n_q[q]));
     std::printf("\n");
   };
-  quarters("MoT (this run)", model_err);
-  quarters("hold chunk-start pose", hold_err);
+  quarters("held out: MoT (this run)", model_err);
+  quarters("held out: hold chunk-start pose", hold_err);
   const bool beats = model_err.joint_sq < hold_err.joint_sq && model_err.link_mm < hold_err.link_mm;
-  std::printf("\nverdict: the model %s the hold-pose baseline on both metrics\n", beats ? "beats" : "does NOT beat");
+  std::printf("\nverdict (held out): the model %s the hold-pose baseline on both metrics\n",
+              beats ? "beats" : "does NOT beat");
 
 #if defined(WBWAM_HAS_JSON)
   if (!o.out_dir.empty()) {
