@@ -9,28 +9,15 @@
 #include <vector>
 
 #include "../nn/gradcheck.hpp"
+#include "tiny_mot.hpp"
 #include "wbwam/model/training_step.hpp"
 
 namespace wbwam::test::tf {
 
 using namespace wbwam::model;
 
-inline mot_config tiny_config() {
-  mot_config c;
-  c.video_dim = 8;
-  c.video_ffn = 10;
-  c.action_dim = 6;
-  c.action_ffn = 7;
-  c.heads = 2;
-  c.head_dim = 6;
-  c.layers = 2;
-  c.latent_channels = 3;
-  c.action_channels = 4;
-  c.proprio_dim = 5;
-  c.text_dim = 7;
-  c.freq_dim = 8;
-  return c;
-}
+/// The shared tiny MoT of the model tests (tests/support/tiny_mot.hpp): 4 action channels.
+inline mot_config tiny_config() { return test::tiny_mot_config(); }
 
 /// pcg32 `base`, except that words lo ≤ n < hi of its stream come from pcg32 `other` instead. Both
 /// advance on every call, so every draw outside [lo, hi) is exactly base's.

@@ -506,6 +506,8 @@ TEST(TeacherForcing, TinyMotOverfitsAFixedBatch) {
     nn::clip_grad_norm(s.reg, 1.0);
     opt.step(s.reg, lr(step));
   }
+  RecordProperty("first_loss", std::to_string(first));
+  RecordProperty("last_loss", std::to_string(last));
   EXPECT_LT(last, first / 100.0) << "first " << first << ", last " << last;
 }
 
