@@ -12,6 +12,7 @@
 #include "wbwam/backend/plain.hpp"
 #include "wbwam/layout/action_layout.hpp"
 #include "wbwam/layout/g1_wuji.hpp"
+#include "wbwam/layout/g1_action.hpp"
 #include "wbwam/layout/joint_order.hpp"
 #include "wbwam/normalize.hpp"
 #include "wbwam/flow.hpp"
