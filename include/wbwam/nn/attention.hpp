@@ -154,15 +154,20 @@ class qkv_projection {
              mref<Scalar> k,
              mref<Scalar> v,
              vector<Scalar>& scratch) const {
-    q_.apply(p.q, x, q, scratch);
+    detail::check_cols(x, model_dim(), "qkv_projection input");
+    detail::check_shape(q, x.rows(), inner_dim(), "qkv_projection q");
+    detail::check_shape(k, x.rows(), inner_dim(), "qkv_projection k");
+    detail::check_shape(v, x.rows(), inner_dim(), "qkv_projection v");
+    detail::pack_input(x, scratch);  // one packed x for the three products
+    q_.apply_packed_input(p.q, scratch, q);
     norm_q_.apply(q, q);
-    k_.apply(p.k, x, k, scratch);
+    k_.apply_packed_input(p.k, scratch, k);
     norm_k_.apply(k, k);
     if (rope) {
       rope_apply(*rope, q);
       rope_apply(*rope, k);
     }
-    v_.apply(p.v, x, v, scratch);
+    v_.apply_packed_input(p.v, scratch, v);
   }
 
   void forward(workspace& ws,

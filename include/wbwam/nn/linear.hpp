@@ -66,6 +66,12 @@ class linear {
                 ", ", in_, "]");
     detail::packed_apply(p, x, y, scratch);
   }
+  /// `apply` with packed weights on an input already packed by detail::pack_input (of x.rows() rows).
+  void apply_packed_input(const packed& p, const vector<Scalar>& packed_x, mref<Scalar> y) const {
+    WBWAM_CHECK(p.out == out_ && p.in == in_, "linear: packed weights of [", p.out, ", ", p.in, "], expected [", out_,
+                ", ", in_, "]");
+    detail::packed_apply_packed_input(p, packed_x, y);
+  }
 
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
     apply(x, y);

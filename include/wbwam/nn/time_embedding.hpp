@@ -17,6 +17,29 @@ inline double model_timestep(double sigma) { return 1000.0 * sigma; }
 /// Wan's `sinusoidal_embedding_1d(dim, t)` (Vaswani et al. 2017 §3.5, cos first):
 /// out[n] = [cos(t_n ω_0), …, cos(t_n ω_{h−1}), sin(t_n ω_0), …, sin(t_n ω_{h−1})],
 /// h = dim/2, ω_j = 10000^(−j/h). Computed in double. t [N], out [N, dim], dim even.
+namespace detail {
+/// The frequencies ω_j = 10000^(−j/h), j < h, of timestep_embedding (computed once per width;
+/// the same expression, so the same values).
+inline void timestep_frequencies(index_t half, Eigen::VectorXd& w) {
+  if (w.size() == half) return;
+  w.resize(half);
+  for (index_t j = 0; j < half; ++j) w(j) = std::pow(10000.0, -static_cast<double>(j) / static_cast<double>(half));
+}
+template <class Scalar>
+void timestep_embedding_with(const Eigen::Ref<const Eigen::VectorXd>& t, const Eigen::VectorXd& w, mref<Scalar> out) {
+  const index_t dim = out.cols(), half = dim / 2;
+  WBWAM_CHECK(dim > 0 && dim % 2 == 0, "timestep_embedding: expected an even dim, got ", dim);
+  detail::check_shape(out, t.size(), dim, "timestep_embedding output");
+  for (index_t n = 0; n < t.size(); ++n) {
+    WBWAM_CHECK(std::isfinite(t(n)), "timestep_embedding: expected finite timesteps, got t[", n, "] = ", t(n));
+    for (index_t j = 0; j < half; ++j) {
+      out(n, j) = static_cast<Scalar>(std::cos(t(n) * w(j)));
+      out(n, half + j) = static_cast<Scalar>(std::sin(t(n) * w(j)));
+    }
+  }
+}
+}  // namespace detail
+
 template <class Scalar>
 void timestep_embedding(const Eigen::Ref<const Eigen::VectorXd>& t, mref<Scalar> out) {
   const index_t dim = out.cols(), half = dim / 2;
@@ -43,6 +66,7 @@ class time_embedder {
   struct workspace {
     typename linear<Scalar>::workspace l1, l2, l3;
     matrix<Scalar> s, h, a, e, b, da, dh, de, db;
+    Eigen::VectorXd freqs;  // the sinusoid's frequencies (detail::timestep_frequencies)
   };
 
   time_embedder() = default;
@@ -71,7 +95,8 @@ class time_embedder {
     detail::ensure_shape(ws.h, n, dim());
     detail::ensure_shape(ws.a, n, dim());
     detail::ensure_shape(ws.b, n, dim());
-    timestep_embedding<Scalar>(t, ws.s);
+    detail::timestep_frequencies(freq_dim() / 2, ws.freqs);
+    detail::timestep_embedding_with<Scalar>(t, ws.freqs, ws.s);
     l1_.forward(ws.l1, ws.s, ws.h);
     ws.a = ws.h.unaryExpr([](Scalar v) { return silu(v); });
     l2_.forward(ws.l2, ws.a, e);

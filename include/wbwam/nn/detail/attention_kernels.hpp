@@ -10,36 +10,45 @@
 
 namespace wbwam::nn::detail {
 
-using mask_row_t = decltype(std::declval<const mask_matrix&>().row(0));
-
-/// Masked row softmax in place: entries with mask false get probability 0; a row with no allowed
-/// entry becomes all zeros (the query attends to nothing, its output is 0). The exponentials run
-/// vectorised over the whole row (masked entries are exponentiated at 0 and then zeroed), so a mask
-/// costs a select, not a scalar exp per entry.
-template <class Row, class MaskRow>
-void masked_softmax_row(Row row, const MaskRow* mask_row) {
-  using Scalar = typename Row::Scalar;
-  static_assert(Row::InnerStrideAtCompileTime == 1, "masked_softmax_row: expected a contiguous row");
+/// Row softmax in place over a contiguous row-major block p [rows, cols] (row i uses mask row
+/// `mask_row0 + i`; mask nullptr = all allowed): entries with mask false get probability 0, and a
+/// row with no allowed entry becomes all zeros (the query attends to nothing, its output is 0).
+/// The exponentials run over the whole block as one flat array, so they are vectorised even when
+/// cols is not a multiple of the packet size (masked entries are exponentiated at 0, then zeroed).
+template <class Scalar>
+void masked_softmax_rows(Scalar* p, index_t rows, index_t cols, const mask_matrix* mask, index_t mask_row0) {
   constexpr Scalar neg_inf = -std::numeric_limits<Scalar>::infinity();
-  if (mask_row == nullptr) {
-    const Scalar mx = row.maxCoeff();
-    row = (row.array() - mx).exp();
-    row /= row.sum();
-    return;
+  Eigen::Map<matrix<Scalar>> pm(p, rows, cols);
+  for (index_t i = 0; i < rows; ++i) {
+    Scalar* r = p + i * cols;
+    if (mask == nullptr) {
+      pm.row(i).array() -= pm.row(i).maxCoeff();
+      continue;
+    }
+    const bool* m = mask->row(mask_row0 + i).data();
+    Scalar mx = neg_inf;
+    for (index_t j = 0; j < cols; ++j) mx = m[j] && r[j] > mx ? r[j] : mx;
+    if (mx == neg_inf) {
+      pm.row(i).setZero();
+      continue;
+    }
+    for (index_t j = 0; j < cols; ++j) r[j] = m[j] ? r[j] - mx : Scalar(0);
   }
-  const index_t n = row.size();
-  Scalar* r = row.data();
-  const bool* m = mask_row->data();
-  Scalar mx = neg_inf;
-  for (index_t j = 0; j < n; ++j) mx = m[j] && r[j] > mx ? r[j] : mx;
-  if (mx == neg_inf) {
-    row.setZero();
-    return;
+  Eigen::Map<Eigen::Array<Scalar, Eigen::Dynamic, 1>> flat(p, rows * cols);
+  flat = flat.exp();
+  for (index_t i = 0; i < rows; ++i) {
+    if (mask != nullptr) {
+      Scalar* r = p + i * cols;
+      const bool* m = mask->row(mask_row0 + i).data();
+      bool any = false;
+      for (index_t j = 0; j < cols; ++j) {
+        any = any || m[j];
+        r[j] = m[j] ? r[j] : Scalar(0);
+      }
+      if (!any) continue;  // a fully masked row stays all zeros
+    }
+    pm.row(i) /= pm.row(i).sum();
   }
-  for (index_t j = 0; j < n; ++j) r[j] = m[j] ? r[j] - mx : Scalar(0);
-  row = row.array().exp();
-  for (index_t j = 0; j < n; ++j) r[j] = m[j] ? r[j] : Scalar(0);
-  row /= row.sum();
 }
 
 /// out_h = softmax(scale · q_h k_hᵀ, mask) v_h for every head h. `probs` [heads·Sq, Sk] receives
@@ -59,14 +68,7 @@ void sdpa_forward(const cref<Scalar>& q,
   for (index_t h = 0; h < heads; ++h) {
     auto p = probs.middleRows(h * sq, sq);
     p.noalias() = scale * q.middleCols(h * head_dim, head_dim) * k.middleCols(h * head_dim, head_dim).transpose();
-    for (index_t i = 0; i < sq; ++i) {
-      if (mask) {
-        const mask_row_t mrow = mask->row(i);
-        masked_softmax_row(p.row(i), &mrow);
-      } else {
-        masked_softmax_row(p.row(i), static_cast<const mask_row_t*>(nullptr));
-      }
-    }
+    masked_softmax_rows(p.data(), sq, sk, mask, 0);
     out.middleCols(h * head_dim, head_dim).noalias() = p * v.middleCols(h * head_dim, head_dim);
   }
 }

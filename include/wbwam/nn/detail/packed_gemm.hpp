@@ -56,27 +56,46 @@ void pack_weight(const matrix<Scalar>& w, const matrix<Scalar>* bias, packed_wei
     p.bias.resize(0);
 }
 
-/// y [n, out] = x [n, in] Wᵀ + b with W from `pack_weight`. `rhs` is scratch for the packed x
-/// (sized on first use). x and y are row-major with unit inner stride and must not overlap.
+/// Pack the input x [n, in] (row-major) as the right operand of yᵀ = W xᵀ into `rhs` (sized on
+/// first use). One packed input serves every weight of the same input width (q, k and v).
 template <class Scalar>
-void packed_apply(const packed_weight<Scalar>& p, const cref<Scalar>& x, mref<Scalar>& y, vector<Scalar>& rhs) {
+void pack_input(const cref<Scalar>& x, vector<Scalar>& rhs) {
   using T = gebp_types<Scalar>;
-  check_shape(x, x.rows(), p.in, "packed linear input");
-  check_shape(y, x.rows(), p.out, "packed linear output");
-  const index_t n = x.rows();
-  if (rhs.size() < p.in * n + T::pad) rhs.resize(p.in * n + T::pad);
+  const index_t n = x.rows(), in = x.cols();
+  if (rhs.size() < in * n + T::pad) rhs.resize(in * n + T::pad);
+  if (n == 0 || in == 0) return;
+  // xᵀ [in, n] is x's memory read column-major.
+  const typename T::rhs_mapper rmap(x.data(), x.outerStride());
+  typename T::pack_rhs pack;
+  pack(rhs.data(), rmap, in, n);
+}
+
+/// y [n, out] = x Wᵀ + b with W from `pack_weight` and x [n, in] from `pack_input`.
+template <class Scalar>
+void packed_apply_packed_input(const packed_weight<Scalar>& p, const vector<Scalar>& rhs, mref<Scalar>& y) {
+  using T = gebp_types<Scalar>;
+  const index_t n = y.rows();
+  check_shape(y, n, p.out, "packed linear output");
+  WBWAM_ASSERT(rhs.size() >= p.in * n);
   if (p.bias.size() != 0)
     y.rowwise() = p.bias;
   else
     y.setZero();
-  if (n == 0) return;
-  // xᵀ [in, n] is x's memory read column-major; yᵀ [out, n] likewise for y.
-  const typename T::rhs_mapper rmap(x.data(), x.outerStride());
-  typename T::pack_rhs pack;
-  pack(rhs.data(), rmap, p.in, n);
+  if (n == 0 || p.in == 0) return;
+  // yᵀ [out, n] is y's memory read column-major.
   const typename T::res_mapper res(y.data(), y.outerStride());
   typename T::kernel gebp;
   gebp(res, p.panels.data(), rhs.data(), p.out, p.in, n, Scalar(1));
+}
+
+/// y [n, out] = x [n, in] Wᵀ + b with W from `pack_weight`. `rhs` is scratch for the packed x
+/// (sized on first use). x and y are row-major with unit inner stride and must not overlap.
+template <class Scalar>
+void packed_apply(const packed_weight<Scalar>& p, const cref<Scalar>& x, mref<Scalar>& y, vector<Scalar>& rhs) {
+  check_shape(x, x.rows(), p.in, "packed linear input");
+  check_shape(y, x.rows(), p.out, "packed linear output");
+  pack_input(x, rhs);
+  packed_apply_packed_input(p, rhs, y);
 }
 
 }  // namespace wbwam::nn::detail
