@@ -4,7 +4,8 @@
 //  - FK + geometric Jacobians of the 13 links (KDL: ChainJntToJacSolver per link chain);
 //  - batched FK of 512 configurations: SIMD lanes vs the scalar path.
 // After the run a table prints time per configuration and the ratios.
-// Run: build-dir/benchmarks/kinematics/bench_kinematics [--benchmark_min_time=0.5]
+// Built with -march=native (benchmarks/kinematics/CMakeLists.txt).
+// Run: build-dir/benchmarks/kinematics/bench_kinematics --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -277,6 +278,8 @@ int main(int argc, char** argv) {
               "batched FK13, 512 configs, simd<2>", simd2, scalar, scalar / simd2, best > 0 && scalar / best >= 4 ? "met" : "NOT met");
   std::printf("%-44s %12.1f %12.1f %9.1fx\n", "batched FK13, 512 configs, simd<4>", simd4, scalar, scalar / simd4);
   std::printf("%-44s %12.1f %12.1f %9.1fx\n", "batched FK13, 512 configs, simd<8>", simd8, scalar, scalar / simd8);
+  std::printf("(native vector width of this build: %zu doubles; simd<W> beyond it is W/%zu vectors)\n", wbwam::detail::native_lanes,
+              wbwam::detail::native_lanes);
   benchmark::Shutdown();
   return 0;
 }

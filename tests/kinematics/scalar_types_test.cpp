@@ -89,12 +89,10 @@ wbwam::robot_description planar_arm() {
   j2.parent_link = "l1";
   j2.child_link = "l2";
   j2.origin_xyz = {0.7, 0, 0};
-  joint_description tip;
-  tip.name = "tip_joint";
-  tip.kind = joint_kind::fixed;
-  tip.parent_link = "l2";
-  tip.child_link = "tip";
-  tip.origin_xyz = {0.4, 0, 0};
+  // Designated initializers: member-wise assignment after default construction trips a GCC 12
+  // -Wmaybe-uninitialized false positive on the std::string copies below.
+  const joint_description tip{.name = "tip_joint", .kind = joint_kind::fixed, .parent_link = "l2", .child_link = "tip",
+                              .origin_xyz = {0.4, 0, 0}};
   joint_description wrist = j1;
   wrist.name = "j3";
   wrist.kind = joint_kind::continuous;

@@ -37,7 +37,66 @@ inline void fk_loss_forward(const fk_loss_model<Model>& loss, Data& data, const 
 /// Largest accepted un-normalized joint angle (the simd sin/cos is accurate to a few ulp up to here).
 inline constexpr double fk_loss_max_angle = 1e5;
 
-/// Pass 2 of one sample on simd lanes: steps t0..t0+3 share one evaluation.
+/// The exact error of the lane path's input gathering (cold): the same checks, in the same order,
+/// as the scalar path.
+template <KinematicModel Model>
+[[gnu::cold, gnu::noinline]] void fk_loss_lane_input_error(const fk_loss_model<Model>& loss, const fk_loss_data<Model>& data,
+                                                          const fk_loss_batch<double>& batch, index_t b, index_t t,
+                                                          double sigma, const double* zero) {
+  const normalizer& norm = loss.action_normalizer();
+  const fk_loss_parameters& p = loss.parameters();
+  const index_t T = batch.horizon, D = batch.dim, off = loss.body_offset(), bt = b * T + t, r = norm.stats_row(t);
+  constexpr index_t J = index_t(g1::body_dof);
+  for (index_t k = 0; k < J; ++k) {
+    if (!data.valid_joint[std::size_t(t * J + k)]) continue;
+    const index_t d = off + k;
+    const double y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
+    WBWAM_CHECK(std::isfinite(y) && std::isfinite(v), "fk_loss y_sigma/v_hat[", b, ", ", t, ", ", d,
+                "]: expected finite, got ", y, " / ", v);
+    const double q_zero = zero ? zero[k] : p.joint_zero[std::size_t(k)];
+    const double qh = (y - sigma * v - norm.offset()(r, d)) / norm.scale()(r, d) + q_zero;
+    WBWAM_CHECK(std::abs(qh) <= fk_loss_max_angle, "fk_loss: expected |q_hat| <= 1e5 rad, got ", qh, " at [", b, ", ",
+                t, "] joint '", g1::isaaclab_joint_names[std::size_t(k)], "'");
+  }
+}
+
+/// The reverse pass on lanes, unrolled over the compile-time tree (children before parents):
+/// dq_j = ω_j · (M_j − o_j × F_j), then F, M handed to the parent.
+template <class Links, class Model, class Lanes>
+[[gnu::always_inline]] inline void fk_loss_reverse_lanes(Lanes& ln) {
+  using lane = typename Lanes::lane;
+  constexpr std::size_t n = std::size_t(Model::compile_time_nq);
+  [&]<std::size_t... I>(std::index_sequence<I...>) {
+    (
+        [&] {
+          constexpr int j = Model::compile_time_eval_order[n - 1 - I];
+          if constexpr (!Links::bodies[std::size_t(j)]) {
+            ln.dq[std::size_t(j)] = lane(0.0);
+          } else {
+            constexpr joint_spec js = Model::spec::joints[std::size_t(j)];
+            const transform<lane>& X_j = ln.predicted.X_root_body[std::size_t(j)];
+            vector3<lane> omega;
+            axis_in_parent<js.axis>(X_j.R, ln.model.joint_axis(j), omega);
+            const vector3<lane>& F = ln.force[std::size_t(j)];
+            const vector3<lane>& M = ln.moment[std::size_t(j)];
+            const lane m0 = M(0) - (X_j.p(1) * F(2) - X_j.p(2) * F(1));
+            const lane m1 = M(1) - (X_j.p(2) * F(0) - X_j.p(0) * F(2));
+            const lane m2 = M(2) - (X_j.p(0) * F(1) - X_j.p(1) * F(0));
+            ln.dq[std::size_t(j)] = fma(omega(0), m0, fma(omega(1), m1, omega(2) * m2));
+            if constexpr (js.parent >= 0) {
+              for (int r = 0; r < 3; ++r) {
+                ln.force[std::size_t(js.parent)](r) += F(r);
+                ln.moment[std::size_t(js.parent)](r) += M(r);
+              }
+            }
+          }
+        }(),
+        ...);
+  }(std::make_index_sequence<n>{});
+}
+
+/// Pass 2 of one sample on simd lanes: W consecutive chunk steps share one FK evaluation, one
+/// error pass and one reverse pass, all on packets (sqrt and atan2 included).
 template <KinematicModel Model>
 void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& data, const fk_loss_batch<double>& batch,
                          index_t b, double sigma, const double* zero, const std::array<double, fk_group_count>& c_pos,
@@ -58,7 +117,11 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
   constexpr index_t J = index_t(g1::body_dof);
   constexpr index_t L = index_t(fk_link_count);
   const bool orient = p.orientation_weight > 0;
-  const std::span<const int> order = ln.model.eval_order();
+  std::array<double, g1::body_dof> q_zero;
+  for (index_t k = 0; k < J; ++k) q_zero[std::size_t(k)] = zero ? zero[k] : p.joint_zero[std::size_t(k)];
+  std::array<lane, fk_group_count> sum_pos, sum_ori;
+  sum_pos.fill(lane(0.0));
+  sum_ori.fill(lane(0.0));
 
   for (index_t t0 = 0; t0 < T; t0 += index_t(W)) {
     const index_t n = std::min<index_t>(index_t(W), T - t0);
@@ -66,25 +129,37 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
     for (index_t i = 0; i < n; ++i)
       for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t((t0 + i) * L + l)];
     if (!any_link) continue;
-    for (std::size_t i = 0; i < W; ++i) {  // lane-major: each lane reads one contiguous row
+    // Gather: lane i = step t0 + i (a short tail repeats its last step; its lanes are masked off).
+    alignas(8 * W) double qh_lanes[g1::body_dof][W], qt_lanes[g1::body_dof][W];
+    for (std::size_t i = 0; i < W; ++i) {
       const index_t t = t0 + std::min<index_t>(index_t(i), n - 1), bt = b * T + t, r = norm.stats_row(t);
+      const bool live = index_t(i) < n;
+      const double* y = batch.y_sigma + bt * D + off;
+      const double* v = batch.v_hat + bt * D + off;
+      const double* tg = batch.target + bt * J;
+      const double* sc = &scale(r, off);
+      const double* of = &offset(r, off);
+      const std::uint8_t* ok = data.valid_joint.data() + t * J;
+      double qh[g1::body_dof], qt[g1::body_dof];
+      bool in_range = true;  // false for NaN/inf inputs too: the exact error is found in the cold path
       for (index_t k = 0; k < J; ++k) {
-        const int j = loss.model_joint(std::size_t(k));
-        const index_t d = off + k;
-        double qh = 0, qt = 0;
-        if (index_t(i) < n && data.valid_joint[std::size_t(t * J + k)]) {
-          const double y = batch.y_sigma[bt * D + d], v = batch.v_hat[bt * D + d];
-          WBWAM_CHECK(std::isfinite(y) && std::isfinite(v), "fk_loss y_sigma/v_hat[", b, ", ", t, ", ", d,
-                      "]: expected finite, got ", y, " / ", v);
-          const double q_zero = zero ? zero[k] : p.joint_zero[std::size_t(k)];
-          qh = (y - sigma * v - offset(r, d)) / scale(r, d) + q_zero;
-          qt = batch.target[bt * J + k] + q_zero;
-          WBWAM_CHECK(std::abs(qh) <= fk_loss_max_angle, "fk_loss: expected |q_hat| <= 1e5 rad, got ", qh, " at [", b,
-                      ", ", t, "] joint '", g1::isaaclab_joint_names[std::size_t(k)], "'");
-        }
-        ln.q_hat(j).set(i, qh);
-        ln.q(j).set(i, qt);
+        const bool use = live && ok[k] != 0;
+        const double h = (y[k] - sigma * v[k] - of[k]) / sc[k] + q_zero[std::size_t(k)];
+        in_range &= !use || std::abs(h) <= fk_loss_max_angle;
+        qh[k] = use ? h : 0.0;
+        qt[k] = use ? tg[k] + q_zero[std::size_t(k)] : 0.0;
       }
+      if (!in_range) [[unlikely]]
+        fk_loss_lane_input_error(loss, data, batch, b, t, sigma, zero);
+      for (index_t k = 0; k < J; ++k) {
+        const std::size_t j = std::size_t(loss.model_joint(std::size_t(k)));
+        qh_lanes[j][i] = qh[k];
+        qt_lanes[j][i] = qt[k];
+      }
+    }
+    for (std::size_t j = 0; j < g1::body_dof; ++j) {
+      ln.q_hat(Eigen::Index(j)) = lane::load(qh_lanes[j]);
+      ln.q(Eigen::Index(j)) = lane::load(qt_lanes[j]);
     }
     forward_kinematics_frames(ln.model, ln.predicted, ln.q_hat, links{});
     forward_kinematics_frames(ln.model, ln.target, ln.q, links{});
@@ -94,82 +169,76 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
         ln.moment[j].setConstant(lane(0.0));
       }
     for (index_t l = 0; l < L; ++l) {
-      std::array<double, W> on{};
+      alignas(8 * W) double on[W];
       bool any = false;
       for (std::size_t i = 0; i < W; ++i) {
         on[i] = index_t(i) < n && data.valid_link[std::size_t((t0 + index_t(i)) * L + l)] ? 1.0 : 0.0;
         any = any || on[i] != 0;
       }
       if (!any) continue;
+      const lane mask = lane::load(on);
       const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
       const int f = loss.link_frame(std::size_t(l));
       const transform<lane>& X_hat = ln.predicted.X_root_frame[std::size_t(f)];
       const transform<lane>& X = ln.target.X_root_frame[std::size_t(f)];
-      const vector3<lane> e = X_hat.p - X.p;
-      const lane err = lane_dot(e, e);
-      lane mask, tau_factor(0.0);
-      for (std::size_t i = 0; i < W; ++i) {
-        mask.set(i, on[i]);
-        S_pos[g] += on[i] * err[i];
-      }
-      vector3<lane> k;
+      const lane e0 = X_hat.p(0) - X.p(0), e1 = X_hat.p(1) - X.p(1), e2 = X_hat.p(2) - X.p(2);
+      sum_pos[g] = fma(mask, fma(e0, e0, fma(e1, e1, e2 * e2)), sum_pos[g]);
+      lane k0(0.0), k1(0.0), k2(0.0), tau_factor(0.0);
       if (orient) {
         const matrix3<lane> M = lane_transpose_mul(X_hat.R, X.R);
-        k(0) = M(2, 1) - M(1, 2);
-        k(1) = M(0, 2) - M(2, 0);
-        k(2) = M(1, 0) - M(0, 1);
-        const lane k2 = lane_dot(k, k);
+        k0 = M(2, 1) - M(1, 2);
+        k1 = M(0, 2) - M(2, 0);
+        k2 = M(1, 0) - M(0, 1);
+        const lane kn = sqrt(fma(k0, k0, fma(k1, k1, k2 * k2)));
         const lane cosine = lane(0.5) * (M(0, 0) + M(1, 1) + M(2, 2) - lane(1.0));
-        std::array<double, W> theta, kn;
+        const lane theta = atan2_nonnegative(lane(0.5) * kn, cosine);
+        sum_ori[g] = fma(mask, theta * theta, sum_ori[g]);
+        // on && kn > 0 ? −2 c_ori θ / kn : 0   (kn = 0 only at θ = 0, where the torque is 0)
+        alignas(8 * W) double kn_l[W];
+        kn.store(kn_l);
+        alignas(8 * W) double safe[W], live[W];
         for (std::size_t i = 0; i < W; ++i) {
-          kn[i] = std::sqrt(k2[i]);
-          theta[i] = atan2_nonnegative(0.5 * kn[i], cosine[i]);
+          live[i] = kn_l[i] > 0 ? on[i] : 0.0;
+          safe[i] = kn_l[i] > 0 ? kn_l[i] : 1.0;
         }
-        for (std::size_t i = 0; i < W; ++i) {
-          S_ori[g] += on[i] * theta[i] * theta[i];
-          tau_factor.set(i, on[i] != 0 && kn[i] > 0 ? -2.0 * c_ori[g] * theta[i] / kn[i] : 0.0);
-        }
+        tau_factor = lane(-2.0 * c_ori[g]) * theta / lane::load(safe) * lane::load(live);
       }
       const int body = Model::frame_body(f);
       if (grad_v_hat != nullptr && body >= 0) {
         const lane scale_f = lane(2.0 * c_pos[g]) * mask;
-        vector3<lane> force;
-        for (int r = 0; r < 3; ++r) force(r) = scale_f * e(r);
-        ln.force[std::size_t(body)] += force;
-        ln.moment[std::size_t(body)] += lane_cross(X_hat.p, force);
+        const lane f0 = scale_f * e0, f1 = scale_f * e1, f2 = scale_f * e2;
+        vector3<lane>& F = ln.force[std::size_t(body)];
+        vector3<lane>& Mo = ln.moment[std::size_t(body)];
+        F(0) += f0;
+        F(1) += f1;
+        F(2) += f2;
+        Mo(0) += X_hat.p(1) * f2 - X_hat.p(2) * f1;
+        Mo(1) += X_hat.p(2) * f0 - X_hat.p(0) * f2;
+        Mo(2) += X_hat.p(0) * f1 - X_hat.p(1) * f0;
         if (orient) {
-          vector3<lane> scaled;
-          for (int r = 0; r < 3; ++r) scaled(r) = tau_factor * k(r);
-          ln.moment[std::size_t(body)] += lane_mat_vec(X_hat.R, scaled);
+          const lane s0 = tau_factor * k0, s1 = tau_factor * k1, s2 = tau_factor * k2;
+          for (int r = 0; r < 3; ++r) Mo(r) += fma(X_hat.R(r, 0), s0, fma(X_hat.R(r, 1), s1, X_hat.R(r, 2) * s2));
         }
       }
     }
     if (grad_v_hat == nullptr) continue;
-    for (std::size_t kk = order.size(); kk-- > 0;) {
-      const int j = order[kk];
-      if (!links::bodies[std::size_t(j)]) {
-        ln.dq[std::size_t(j)] = lane(0.0);
-        continue;
-      }
-      const transform<lane>& X_j = ln.predicted.X_root_body[std::size_t(j)];
-      const vector3<lane> omega = lane_mat_vec(X_j.R, ln.model.joint_axis(j));
-      ln.dq[std::size_t(j)] = lane_dot(omega, vector3<lane>(ln.moment[std::size_t(j)] -
-                                                            lane_cross(X_j.p, ln.force[std::size_t(j)])));
-      const int parent = Model::parent(j);
-      if (parent >= 0) {
-        ln.force[std::size_t(parent)] += ln.force[std::size_t(j)];
-        ln.moment[std::size_t(parent)] += ln.moment[std::size_t(j)];
-      }
-    }
+    fk_loss_reverse_lanes<links, typename fk_loss_lanes<Model>::lane_model>(ln);
+    alignas(8 * W) double dq[g1::body_dof][W];
+    for (std::size_t j = 0; j < g1::body_dof; ++j) ln.dq[j].store(dq[j]);
     for (index_t i = 0; i < n; ++i) {
       const index_t t = t0 + i, bt = b * T + t, r = norm.stats_row(t);
-      for (index_t k = 0; k < J; ++k) {
-        if (!data.valid_joint[std::size_t(t * J + k)]) continue;
-        const index_t d = off + k;
-        grad_v_hat[bt * D + d] = -sigma / scale(r, d) * ln.dq[std::size_t(loss.model_joint(std::size_t(k)))][std::size_t(i)];
-      }
+      const double* sc = &scale(r, off);
+      double* gr = grad_v_hat + bt * D + off;
+      const std::uint8_t* ok = data.valid_joint.data() + t * J;
+      for (index_t k = 0; k < J; ++k)
+        if (ok[k]) gr[k] = -sigma / sc[k] * dq[std::size_t(loss.model_joint(std::size_t(k)))][std::size_t(i)];
     }
   }
+  for (std::size_t g = 0; g < fk_group_count; ++g)
+    for (std::size_t i = 0; i < W; ++i) {
+      S_pos[g] += sum_pos[g][i];
+      S_ori[g] += sum_ori[g][i];
+    }
 }
 
 }  // namespace detail

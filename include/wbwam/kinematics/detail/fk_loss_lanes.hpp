@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The FK loss over simd<4> lanes for generated (compile-time) double models: four consecutive chunk
-// steps of one sample share one FK evaluation (kinematics/simd.hpp), one error pass and one reverse
+// The FK loss over simd<W> lanes (W = fk_loss_lane_width) for generated (compile-time) double
+// models: W consecutive chunk steps of one sample share one FK evaluation (kinematics/simd.hpp), one error pass and one reverse
 // pass. Same math as the scalar path in fk_loss_impl.hpp; only atan2/sqrt run per lane.
 #pragma once
 
@@ -14,7 +14,8 @@
 
 namespace wbwam::detail {
 
-inline constexpr std::size_t fk_loss_lane_width = 4;
+/// Lanes per FK evaluation: one AVX-512 vector, else four steps (one AVX2 vector, two SSE2 ones).
+inline constexpr std::size_t fk_loss_lane_width = native_lanes >= 8 ? 8 : 4;
 
 template <class Model>
 inline constexpr bool fk_loss_use_lanes = [] {
@@ -76,44 +77,7 @@ inline matrix3<S> lane_transpose_mul(const matrix3<S>& A, const matrix3<S>& B) {
 /// then the odd Taylor series of atan to u^41 (|u| ≤ tan(π/8): truncation < 1e-17). Within a few
 /// ulp of std::atan2 (tested).
 inline double atan2_nonnegative(double y, double x) {
-  constexpr double pi = 3.141592653589793238462643383279502884;
-  constexpr double tan_pi_8 = 0.4142135623730950488016887242096981;
-  const double ax = x < 0 ? -x : x;
-  const bool swap = y > ax;
-  const double num = swap ? ax : y, den = swap ? y : ax;
-  const double t = den > 0 ? num / den : 0.0;
-  const bool reduce = t > tan_pi_8;
-  const double u = reduce ? (t - 1.0) / (t + 1.0) : t;
-  const double z = u * u;
-  constexpr std::array<double, 21> c = [] {
-    std::array<double, 21> r{};
-    for (int n = 0; n < 21; ++n) r[std::size_t(n)] = (n % 2 ? -1.0 : 1.0) / double(2 * n + 1);
-    return r;
-  }();
-  double poly = c[20];
-  poly = poly * z + c[19];
-  poly = poly * z + c[18];
-  poly = poly * z + c[17];
-  poly = poly * z + c[16];
-  poly = poly * z + c[15];
-  poly = poly * z + c[14];
-  poly = poly * z + c[13];
-  poly = poly * z + c[12];
-  poly = poly * z + c[11];
-  poly = poly * z + c[10];
-  poly = poly * z + c[9];
-  poly = poly * z + c[8];
-  poly = poly * z + c[7];
-  poly = poly * z + c[6];
-  poly = poly * z + c[5];
-  poly = poly * z + c[4];
-  poly = poly * z + c[3];
-  poly = poly * z + c[2];
-  poly = poly * z + c[1];
-  poly = poly * z + c[0];
-  double a = u * poly + (reduce ? pi / 4 : 0.0);
-  a = swap ? pi / 2 - a : a;
-  return x < 0 ? pi - a : a;
+  return atan2_nonnegative_v<2>(f64x2{y, y}, f64x2{x, x})[0];
 }
 
 }  // namespace wbwam::detail

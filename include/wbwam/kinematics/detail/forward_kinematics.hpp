@@ -16,6 +16,22 @@ constexpr bool is_identity_rotation(const std::array<double, 9>& R) {
   return R[0] == 1 && R[1] == 0 && R[2] == 0 && R[3] == 0 && R[4] == 1 && R[5] == 0 && R[6] == 0 && R[7] == 0 && R[8] == 1;
 }
 
+/// The finiteness check of q: names the first non-finite joint.
+template <class Model, class ConfigVector>
+[[gnu::cold, gnu::noinline]] void check_configuration_values(const Model& model, const Eigen::MatrixBase<ConfigVector>& q) {
+  for (Eigen::Index j = 0; j < q.size(); ++j)
+    WBWAM_CHECK(is_finite(q.derived().coeff(j)), "joint configuration q: expected finite values, got ",
+                value_of(q.derived().coeff(j)), " for joint '", model.joint_name(int(j)), "'");
+}
+
+/// Compile-time double models check |q| <= 1e5 inside their vectorized sin/cos pass (the
+/// non-finite case falls back to check_configuration_values there), so the scan here is skipped.
+template <class Model>
+inline constexpr bool checks_values_in_kernel = [] {
+  if constexpr (CompileTimeKinematicModel<Model>) return std::is_same_v<typename Model::scalar_type, double>;
+  else return false;
+}();
+
 template <class Model, class ConfigVector>
 inline void check_configuration(const Model& model, const Eigen::MatrixBase<ConfigVector>& q) {
   using Scalar = typename Model::scalar_type;
@@ -26,14 +42,16 @@ inline void check_configuration(const Model& model, const Eigen::MatrixBase<Conf
   if constexpr (CompileTimeKinematicModel<Model> && ConfigVector::SizeAtCompileTime != Eigen::Dynamic)
     static_assert(ConfigVector::SizeAtCompileTime == Model::compile_time_nq, "forward_kinematics: q has the wrong fixed size");
   WBWAM_CHECK_SIZE(q.size(), Eigen::Index(model.nq()), "joint configuration q size");
-  if constexpr (std::is_floating_point_v<Scalar>) {
-    bool all_small = true;  // |q| <= 1e5 is false for NaN and ±inf: one branch-free pass in the common case
-    for (Eigen::Index j = 0; j < q.size(); ++j) all_small &= std::abs(q.derived().coeff(j)) <= Scalar(1e5);
-    if (all_small) [[likely]] return;
+  if constexpr (checks_values_in_kernel<Model>) {
+    return;
+  } else {
+    if constexpr (std::is_floating_point_v<Scalar>) {
+      bool all_small = true;  // |q| <= 1e5 is false for NaN and ±inf: one branch-free pass in the common case
+      for (Eigen::Index j = 0; j < q.size(); ++j) all_small &= std::abs(q.derived().coeff(j)) <= Scalar(1e5);
+      if (all_small) [[likely]] return;
+    }
+    check_configuration_values(model, q);
   }
-  for (Eigen::Index j = 0; j < q.size(); ++j)
-    WBWAM_CHECK(is_finite(q.derived().coeff(j)), "joint configuration q: expected finite values, got ",
-                value_of(q.derived().coeff(j)), " for joint '", model.joint_name(int(j)), "'");
 }
 
 /// R ← R · Rot(K, q) given s = sin q, c = cos q; general axes use Rodrigues.
@@ -54,31 +72,6 @@ template <axis_kind K, class Scalar>
   Scalar s, c;
   sin_cos(q, s, c);
   apply_joint_rotation_sc<K>(R, axis, s, c);
-}
-
-/// sin and cos of all joint angles of a generated model up front: for double, two joints per SSE2
-/// polynomial evaluation, independent of the kinematic chain (so they overlap with it).
-template <class Model, class ConfigVector, class Scalar = typename Model::scalar_type>
-[[gnu::always_inline]] inline void joint_sin_cos(const ConfigVector& q, std::array<Scalar, std::size_t(Model::compile_time_nq)>& s,
-                                                 std::array<Scalar, std::size_t(Model::compile_time_nq)>& c) {
-  constexpr std::size_t n = std::size_t(Model::compile_time_nq);
-  if constexpr (std::is_same_v<Scalar, double>) {
-    bool in_range = true;
-    for (std::size_t j = 0; j < n; ++j) in_range &= std::abs(q.coeff(Eigen::Index(j))) <= 1e5;
-    if (in_range) [[likely]] {
-      for (std::size_t j = 0; j + 1 < n; j += 2) {
-        f64x2 sv, cv;
-        sin_cos2(f64x2{q.coeff(Eigen::Index(j)), q.coeff(Eigen::Index(j + 1))}, sv, cv);
-        s[j] = sv[0];
-        s[j + 1] = sv[1];
-        c[j] = cv[0];
-        c[j + 1] = cv[1];
-      }
-      if constexpr (n % 2 == 1) sin_cos1(q.coeff(Eigen::Index(n - 1)), s[n - 1], c[n - 1]);
-      return;
-    }
-  }
-  for (std::size_t j = 0; j < n; ++j) sin_cos(q.coeff(Eigen::Index(j)), s[j], c[j]);
 }
 
 /// X_root_body[j] = X_root_body[parent] · X_parent_joint · Rot(a_j, q_j).
@@ -118,73 +111,11 @@ inline void body_step_runtime(const Model& model, Data& data, int j, const Scala
   else body_step_runtime_axis<false>(model, data, j, parent, qj);
 }
 
-// --- Generated models: the placements are constexpr, so products skip exact zeros and ±1 -------
+}  // namespace wbwam::detail
 
-/// Compile-time weights of a generated placement: p, or column C of R (row-major in the spec).
-template <class Spec, int J, bool Frame>
-struct placement_p {
-  static constexpr std::array<double, 3> value = Frame ? Spec::frames[std::size_t(J)].p : Spec::joints[std::size_t(J)].p;
-};
-template <class Spec, int J, bool Frame, int C>
-struct placement_R_column {
-  static constexpr std::array<double, 9> R = Frame ? Spec::frames[std::size_t(J)].R : Spec::joints[std::size_t(J)].R;
-  static constexpr std::array<double, 3> value{R[std::size_t(C)], R[std::size_t(3 + C)], R[std::size_t(6 + C)]};
-};
+#include "wbwam/kinematics/detail/fk_kernel.hpp"
 
-template <class W, int K, class Scalar>
-[[gnu::always_inline]] inline Scalar weighted(const Scalar& a) {
-  constexpr double w = W::value[std::size_t(K)];
-  if constexpr (w == 1) return a;
-  else if constexpr (w == -1) return Scalar(-a);
-  else return Scalar(a * Scalar(w));
-}
-
-/// a0 w0 + a1 w1 + a2 w2 for constexpr weights; zero weights cost nothing.
-template <class W, class Scalar>
-[[gnu::always_inline]] inline Scalar const_dot(const Scalar& a0, const Scalar& a1, const Scalar& a2) {
-  constexpr std::array<double, 3> w = W::value;
-  if constexpr (w[0] != 0) {
-    Scalar acc = weighted<W, 0>(a0);
-    if constexpr (w[1] != 0) acc += weighted<W, 1>(a1);
-    if constexpr (w[2] != 0) acc += weighted<W, 2>(a2);
-    return acc;
-  } else if constexpr (w[1] != 0) {
-    Scalar acc = weighted<W, 1>(a1);
-    if constexpr (w[2] != 0) acc += weighted<W, 2>(a2);
-    return acc;
-  } else if constexpr (w[2] != 0) {
-    return weighted<W, 2>(a2);
-  } else {
-    return Scalar(0);
-  }
-}
-
-/// out = X_root_parent · X_const for a constexpr placement (joint J or frame J of Spec).
-template <class Spec, int J, bool Frame, bool RIdentity, class Scalar>
-[[gnu::always_inline]] inline void compose_const(const transform<Scalar>& X, transform<Scalar>& out) {
-  using P = placement_p<Spec, J, Frame>;
-  for (int r = 0; r < 3; ++r) out.p(r) = X.p(r) + const_dot<P>(X.R(r, 0), X.R(r, 1), X.R(r, 2));
-  if constexpr (RIdentity) {
-    out.R = X.R;
-  } else {
-    for (int r = 0; r < 3; ++r) {
-      out.R(r, 0) = const_dot<placement_R_column<Spec, J, Frame, 0>>(X.R(r, 0), X.R(r, 1), X.R(r, 2));
-      out.R(r, 1) = const_dot<placement_R_column<Spec, J, Frame, 1>>(X.R(r, 0), X.R(r, 1), X.R(r, 2));
-      out.R(r, 2) = const_dot<placement_R_column<Spec, J, Frame, 2>>(X.R(r, 0), X.R(r, 1), X.R(r, 2));
-    }
-  }
-}
-
-/// The body step of joint J of a generated model: everything but q is a compile-time fact.
-template <int J, class Model, class Data, class SinCos>
-[[gnu::always_inline]] inline void body_step_static(const Model& model, Data& data, const SinCos& s, const SinCos& c) {
-  using Spec = typename Model::spec;
-  constexpr joint_spec js = Spec::joints[std::size_t(J)];
-  transform<typename Model::scalar_type>& X = data.X_root_body[std::size_t(J)];
-  if constexpr (js.parent < 0) X = model.joint_placement(J);
-  else compose_const<Spec, J, false, js.R_identity>(data.X_root_body[std::size_t(js.parent)], X);
-  apply_joint_rotation_sc<js.axis>(X.R, model.joint_axis(J), s[std::size_t(J)], c[std::size_t(J)]);
-}
+namespace wbwam::detail {
 
 template <class Model, class Data>
 inline void frame_step_runtime(const Model& model, Data& data, int f) {
@@ -194,62 +125,26 @@ inline void frame_step_runtime(const Model& model, Data& data, int f) {
   else compose_into(data.X_root_body[std::size_t(b)], model.frame_placement(f), X);
 }
 
-template <int F, class Model, class Data>
-[[gnu::always_inline]] inline void frame_step_static(const Model& model, Data& data) {
-  constexpr frame_spec fs = Model::spec::frames[std::size_t(F)];
-  transform<typename Model::scalar_type>& X = data.X_root_frame[std::size_t(F)];
-  if constexpr (fs.body < 0) X = model.frame_placement(F);
-  else if constexpr (fs.identity) X = data.X_root_body[std::size_t(fs.body)];
-  else compose_const<typename Model::spec, F, true, is_identity_rotation(fs.R)>(data.X_root_body[std::size_t(fs.body)], X);
-}
-
 template <class Model, class Data, class ConfigVector>
 inline void forward_kinematics_all(const Model& model, Data& data, const ConfigVector& q) {
   if constexpr (CompileTimeKinematicModel<Model>) {
-    std::array<typename Model::scalar_type, std::size_t(Model::compile_time_nq)> s, c;
-    joint_sin_cos<Model>(q, s, c);
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
-      (body_step_static<Model::compile_time_eval_order[I]>(model, data, s, c), ...);
-    }(std::make_index_sequence<std::size_t(Model::compile_time_nq)>{});
-    [&]<std::size_t... F>(std::index_sequence<F...>) {
-      (frame_step_static<int(F)>(model, data), ...);
-    }(std::make_index_sequence<std::size_t(Model::compile_time_n_frames)>{});
+    static_fk<every_frame<typename Model::spec>>(model, data, q);
   } else {
     for (int j : model.eval_order()) body_step_runtime(model, data, j, q.coeff(j));
     for (int f = 0; f < model.n_frames(); ++f) frame_step_runtime(model, data, f);
   }
 }
 
-template <int J, bool Needed, class Model, class Data, class SinCos>
-[[gnu::always_inline]] inline void body_step_static_if(const Model& model, Data& data, const SinCos& s, const SinCos& c) {
-  if constexpr (Needed) body_step_static<J>(model, data, s, c);
-}
-
 template <class Model, class Data, class ConfigVector, class FrameSet>
 inline void forward_kinematics_frames(const Model& model, Data& data, const ConfigVector& q, FrameSet) {
-  std::array<typename Model::scalar_type, std::size_t(Model::compile_time_nq)> s, c;
-  joint_sin_cos<Model>(q, s, c);
-  [&]<std::size_t... I>(std::index_sequence<I...>) {
-    (body_step_static_if<Model::compile_time_eval_order[I],
-                         FrameSet::bodies[std::size_t(Model::compile_time_eval_order[I])]>(model, data, s, c),
-     ...);
-  }(std::make_index_sequence<std::size_t(Model::compile_time_nq)>{});
-  [&]<std::size_t... K>(std::index_sequence<K...>) {
-    (frame_step_static<FrameSet::ids[K]>(model, data), ...);
-  }(std::make_index_sequence<FrameSet::size>{});
+  static_fk<FrameSet>(model, data, q);
 }
 
 template <class Model, class Data, class ConfigVector>
 inline void forward_kinematics_selected(const Model& model, Data& data, const ConfigVector& q, const frame_selection& sel) {
   const std::span<const char> needed = sel.bodies();
   if constexpr (CompileTimeKinematicModel<Model>) {
-    std::array<typename Model::scalar_type, std::size_t(Model::compile_time_nq)> s, c;
-    joint_sin_cos<Model>(q, s, c);
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
-      ((needed[std::size_t(Model::compile_time_eval_order[I])] ? body_step_static<Model::compile_time_eval_order[I]>(model, data, s, c)
-                                                                : void()),
-       ...);
-    }(std::make_index_sequence<std::size_t(Model::compile_time_nq)>{});
+    static_fk_bodies(model, data, q, needed);
   } else {
     for (int j : model.eval_order())
       if (needed[std::size_t(j)]) body_step_runtime(model, data, j, q.coeff(j));
