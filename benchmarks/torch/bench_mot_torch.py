@@ -8,7 +8,8 @@ structure) and the same sizes, batched the way a PyTorch user would write it.
   (2) a 20-step action-only Euler denoise at batch 1 against cached frame-0 video K/V (no_grad)
 
 Usage: /usr/bin/python3 bench_mot_torch.py [--threads N] [--repeats R]
-Prints the median wall time of each (float32, eager mode).
+Prints the median wall time of each (float32, eager mode) and, in parentheses, the median process CPU
+time (the steadier figure when other jobs share the cores; compare with Google Benchmark's CPU column).
 """
 import argparse
 import math
@@ -236,14 +237,16 @@ def joint_bias():
 
 
 def median_time(fn, repeats, warmup=1):
+    """Median wall and process-CPU times (s); on a busy machine the CPU time is the steadier one."""
     for _ in range(warmup):
         fn()
-    ts = []
+    ts, cs = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+        cs.append(time.process_time() - c0)
+    return statistics.median(ts), statistics.median(cs)
 
 
 def main():
@@ -302,9 +305,11 @@ def main():
     n_params = sum(t.numel() for t in params.values())
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()} (OPENBLAS_NUM_THREADS "
           f"{os.environ['OPENBLAS_NUM_THREADS']}), {n_params / 1e6:.2f} M parameters")
-    print(f"training_step_batch16_ms {1e3 * median_time(train_step, args.repeats):.1f}")
-    print(f"denoise20_cached_ms {1e3 * median_time(denoise, 4 * args.repeats):.2f}")
-    print(f"prefill_and_denoise20_ms {1e3 * median_time(prefill_and_denoise, 4 * args.repeats):.2f}")
+    for name, fn, reps in (("training_step_batch16", train_step, args.repeats),
+                           ("denoise20_cached", denoise, 4 * args.repeats),
+                           ("prefill_and_denoise20", prefill_and_denoise, 4 * args.repeats)):
+        wall, cpu = median_time(fn, reps)
+        print(f"{name}_ms {1e3 * wall:.2f} (cpu {1e3 * cpu:.2f})")
 
 
 if __name__ == "__main__":
