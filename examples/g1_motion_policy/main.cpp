@@ -65,7 +65,7 @@ constexpr index_t stats_dim = index_t(L::offset<"root"> + L::size<"root">);  // 
 // ---------------------------------------------------------------------------------------------
 
 struct options {
-  long steps = 4000;
+  long steps = 3000;
   long batch = 16;
   double lr = 1e-3;
   long warmup = 100;
@@ -75,7 +75,8 @@ struct options {
   long layers = 2;
   long heads = 2;
   long head_dim = 16;
-  long text_dim = 32;
+  long text_dim = 64;
+  double text_std = 1.0;
   double eval_fraction = 0.2;
   long denoise_steps = 20;
   long log_every = 100;
@@ -88,7 +89,7 @@ struct options {
 void usage(std::FILE* f) {
   std::fprintf(f,
                "usage: g1_motion_policy [options]\n"
-               "  --steps N          optimiser steps (default 4000; --quick: 100)\n"
+               "  --steps N          optimiser steps (default 3000; --quick: 100)\n"
                "  --batch N          windows per step (default 16; --quick: 4)\n"
                "  --lr X             peak AdamW learning rate (default 1e-3)\n"
                "  --warmup N         linear warmup steps before the cosine decay (default 100; --quick: 10)\n"
@@ -98,7 +99,8 @@ void usage(std::FILE* f) {
                "  --layers N         MoT layers (default 2)\n"
                "  --heads N          attention heads (default 2)\n"
                "  --head-dim N       head width, a multiple of 6 or >= 6 for the 3-D video RoPE (default 16)\n"
-               "  --text-dim N       text embedding width (default 32)\n"
+               "  --text-dim N       text embedding width (default 64)\n"
+               "  --text-std X       std of the frozen random token embeddings (default 1, as torch.nn.Embedding)\n"
                "  --eval-fraction X  held-out tail of every clip, in (0, 0.9] (default 0.2)\n"
                "  --denoise-steps N  Euler steps at deployment (default 20)\n"
                "  --log-every N      print the losses every N steps (default 100; --quick: 20)\n"
@@ -192,6 +194,8 @@ options parse_options(int argc, char** argv) {
       o.head_dim = parse_long(a, v, 6, 1024);
     else if (a == "--text-dim")
       o.text_dim = parse_long(a, v, 1, 4096);
+    else if (a == "--text-std")
+      o.text_std = parse_double(a, v, 0, 100, true);
     else if (a == "--eval-fraction")
       o.eval_fraction = parse_double(a, v, 0, 0.9, true);
     else if (a == "--denoise-steps")
@@ -255,7 +259,7 @@ int run(const options& o) {
   nn::parameter_registry<Scalar> text_reg;  // frozen (like WB-WAM's frozen UMT5): not in the optimiser
   const model::embedding_text_encoder<Scalar> text_enc(text_reg, tok, o.text_dim);
   pcg32 g_init(o.seed, 1);
-  text_enc.init_default(g_init);
+  text_enc.init_default(g_init, o.text_std);
   std::vector<clip_data> clips;
   long native_frames = 0;
   for (const auto& e : index) {
