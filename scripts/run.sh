@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: install the dependencies, build the end-to-end example and run it —
 # examples/g1_motion_policy trains a tiny WB-WAM MoT on the shipped G1 motion clips and evaluates it
-# on held-out windows against a hold-the-pose baseline (about 2 minutes on 2 cores).
+# on held-out windows against a hold-the-pose baseline (about 1.5 minutes on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
