@@ -33,7 +33,9 @@ template <std::size_t W, int NQ, class QDerived>
   using I = i64v<C>;
   I small = I{} - std::int64_t(1);
   for (std::size_t h = 0; h < simd<W>::chunks; ++h) {
-    for (int j0 = 0; j0 < NQ; j0 += int(C)) {
+    for (int jb = 0; jb < NQ; jb += int(C)) {
+      // Direct columns: the last block overlaps the previous one instead of reading past row NQ.
+      const int j0 = direct_columns<QDerived> && NQ >= int(C) ? std::min(jb, NQ - int(C)) : jb;
       V rows[C];
       for (std::size_t i = 0; i < C; ++i) {
         const Eigen::Index b = b0 + std::min<Eigen::Index>(Eigen::Index(h * C + i), n - 1);
@@ -61,66 +63,75 @@ template <std::size_t W, int NQ, class QDerived>
   return all;
 }
 
-/// Rows m0 .. m0 + Count − 1 of chunk h: one C × C transpose, then one Count-wide store per configuration.
-template <int Count, std::size_t W, class OutDerived>
-[[gnu::always_inline]] inline void scatter_block(const simd<W>* const* src, int m0, std::size_t h, OutDerived& o,
-                                                 Eigen::Index b0, Eigen::Index n) {
+/// Frames of Set that are not their body's frame (root frames, offset frames) are composed into
+/// local[k]; the others are read straight from the kernel's body columns T.
+template <class Set, class Ops, class Spec, class Col, std::size_t... K>
+[[gnu::always_inline]] inline void offset_frames(const ctransform<Col>* T, ctransform<Col>* local, std::index_sequence<K...>) {
+  (
+      [&] {
+        constexpr int F = Set::ids[K];
+        constexpr frame_spec fs = Spec::frames[std::size_t(F)];
+        if constexpr (fs.body < 0) const_placement<Ops, Spec, F, true>(local[K]);
+        else if constexpr (!fs.identity) compose_const_columns<Ops, Spec, F, true, is_identity_rotation(fs.R)>(T[fs.body], local[K]);
+      }(),
+      ...);
+}
+
+/// Output row M (frame M / 12; p, then R column-major) as a packet, resolved at compile time.
+template <class Set, class Spec, int M, class Col>
+[[gnu::always_inline]] inline const auto& row_packet(const ctransform<Col>* T, const ctransform<Col>* local) {
+  constexpr std::size_t K = std::size_t(M / 12);
+  constexpr int e = M % 12;
+  constexpr frame_spec fs = Spec::frames[std::size_t(Set::ids[K])];
+  constexpr int c = e < 3 ? 3 : (e - 3) / 3;
+  constexpr int comp = e < 3 ? e : (e - 3) % 3;
+  const ctransform<Col>* X = &local[K];
+  if constexpr (fs.body >= 0 && fs.identity) X = &T[fs.body];
+  if constexpr (comp == 0) return X->c[c].x;
+  else if constexpr (comp == 1) return X->c[c].y;
+  else return X->c[c].z;
+}
+
+/// Rows M0 .. M0 + Count − 1 of chunk h: one C × C transpose, then one Count-wide store per configuration.
+template <class Set, class Spec, int M0, int Count, std::size_t W, class Col, class OutDerived, std::size_t... R>
+[[gnu::always_inline]] inline void scatter_block(const ctransform<Col>* T, const ctransform<Col>* local, std::size_t h,
+                                                 OutDerived& o, Eigen::Index b0, Eigen::Index n, std::index_sequence<R...>) {
   constexpr std::size_t C = simd<W>::chunk;
   using V = f64v<C>;
-  V rows[C];
-  for (std::size_t r = 0; r < C; ++r) rows[r] = int(r) < Count ? src[m0 + int(r)]->v[h] : V{};
+  V rows[C] = {(int(R) < Count ? row_packet<Set, Spec, M0 + (int(R) < Count ? int(R) : 0)>(T, local).v[h] : V{})...};
   transpose_block<C>(rows);
   for (std::size_t i = 0; i < C; ++i) {
     if (Eigen::Index(h * C + i) >= n) break;
     const Eigen::Index b = b0 + Eigen::Index(h * C + i);
     if constexpr (direct_columns<OutDerived>) {
-      __builtin_memcpy(o.data() + b * o.outerStride() + m0, static_cast<const void*>(&rows[i]), std::size_t(Count) * sizeof(double));
+      __builtin_memcpy(o.data() + b * o.outerStride() + M0, static_cast<const void*>(&rows[i]), std::size_t(Count) * sizeof(double));
     } else {
-      for (int r = 0; r < Count; ++r) o(m0 + r, b) = rows[i][r];
+      for (int r = 0; r < Count; ++r) o(M0 + r, b) = rows[i][r];
     }
   }
 }
 
-/// The 12 packets of each frame of Set, in output row order (p, then R column-major), straight
-/// from the kernel's body columns T (frames that are their body's frame: no copy; others are
-/// composed into `local`).
-template <class Set, class Ops, class Model, class Col>
-[[gnu::always_inline]] inline void frame_rows(const ctransform<Col>* T, ctransform<Col>* local, const typename Ops::scalar** src) {
-  using Spec = typename Model::spec;
-  [&]<std::size_t... K>(std::index_sequence<K...>) {
-    (
-        [&] {
-          constexpr int F = Set::ids[K];
-          constexpr frame_spec fs = Spec::frames[std::size_t(F)];
-          const ctransform<Col>* X = &local[K];
-          if constexpr (fs.body < 0) const_placement<Ops, Spec, F, true>(local[K]);
-          else if constexpr (fs.identity) X = &T[fs.body];
-          else compose_const_columns<Ops, Spec, F, true, is_identity_rotation(fs.R)>(T[fs.body], local[K]);
-          const std::size_t m = 12 * K;
-          for (int c = 0; c < 4; ++c) {
-            const Col& col = X->c[c == 0 ? 3 : c - 1];
-            src[m + 3 * std::size_t(c) + 0] = &col.x;
-            src[m + 3 * std::size_t(c) + 1] = &col.y;
-            src[m + 3 * std::size_t(c) + 2] = &col.z;
-          }
-        }(),
-        ...);
-  }(std::make_index_sequence<Set::size>{});
+template <class Set, class Spec, std::size_t W, class Col, class OutDerived, std::size_t... B>
+[[gnu::always_inline]] inline void scatter_blocks(const ctransform<Col>* T, const ctransform<Col>* local, std::size_t h, OutDerived& o,
+                                                  Eigen::Index b0, Eigen::Index n, std::index_sequence<B...>) {
+  constexpr int C = int(simd<W>::chunk);
+  constexpr int rows_total = 12 * int(Set::size);
+  (scatter_block<Set, Spec, int(B) * C, std::min(C, rows_total - int(B) * C), W>(T, local, h, o, b0, n,
+                                                                                 std::make_index_sequence<std::size_t(C)>{}),
+   ...);
 }
 
 /// out(12k + i, b0 + l) = p_i and out(12k + 3 + 3c + r, b0 + l) = R(r, c) of frame Set::ids[k], lane l < n.
 template <class Set, std::size_t W, class Model, class Col, class OutDerived>
 [[gnu::always_inline]] inline void scatter_lanes(const ctransform<Col>* T, OutDerived& o, Eigen::Index b0, Eigen::Index n) {
+  using Spec = typename Model::spec;
   constexpr std::size_t C = simd<W>::chunk;
-  constexpr int rows_total = 12 * int(Set::size);
-  constexpr int full = rows_total / int(C) * int(C);
+  constexpr std::size_t rows_total = 12 * Set::size;
   ctransform<Col> local[Set::size];
-  const simd<W>* src[rows_total];
-  frame_rows<Set, column_ops<simd<W>>, Model>(T, local, src);
+  offset_frames<Set, column_ops<simd<W>>, Spec>(T, local, std::make_index_sequence<Set::size>{});
   for (std::size_t h = 0; h < simd<W>::chunks; ++h) {
     if (Eigen::Index(h * C) >= n) break;
-    for (int m0 = 0; m0 < full; m0 += int(C)) scatter_block<int(C)>(src, m0, h, o, b0, n);
-    if constexpr (full < rows_total) scatter_block<rows_total - full>(src, full, h, o, b0, n);
+    scatter_blocks<Set, Spec, W>(T, local, h, o, b0, n, std::make_index_sequence<(rows_total + C - 1) / C>{});
   }
 }
 
