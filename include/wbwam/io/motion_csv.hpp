@@ -88,8 +88,9 @@ inline motion_clip load_motion_clip(const std::string& dir,
 
 /// The clip at `rate` Hz by linear interpolation of every column between the two neighbouring
 /// frames (no filtering): frames at t_k = k / rate for k = 0 .. ⌊duration·rate⌋ (+1e-9 slack), so
-/// the last output frame is at or before the clip's end. Joint angles are interpolated as numbers
-/// (the clips have no ±π wraps); root_yaw_rate is interpolated like any other column.
+/// the last output frame is at or before the clip's end. Joint angles are interpolated as numbers,
+/// without unwrapping (no shipped clip jumps by ~2π between frames: the largest step is 1.35 rad);
+/// root_yaw_rate is interpolated like any other column.
 inline motion_clip resample_linear(const motion_clip& clip, double rate);
 
 }  // namespace wbwam::io
