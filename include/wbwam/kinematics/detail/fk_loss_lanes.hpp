@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The FK loss over simd<W> lanes (W = fk_loss_lane_width) for generated (compile-time) double
-// models: W consecutive chunk steps of one sample share one FK evaluation (kinematics/simd.hpp), one error pass and one reverse
-// pass. Same math as the scalar path in fk_loss_impl.hpp; only atan2/sqrt run per lane.
+// models: W consecutive chunk steps of one sample share one FK evaluation (kinematics/simd.hpp),
+// one error pass and one reverse pass, all on packets (sqrt and atan2 included). Same math as the
+// scalar path in fk_loss_impl.hpp.
 #pragma once
 
 #include <array>
@@ -72,10 +73,7 @@ inline matrix3<S> lane_transpose_mul(const matrix3<S>& A, const matrix3<S>& B) {
   return out;
 }
 
-/// atan2(y, x) for y >= 0 (the geodesic's sine part is a norm), branch-free so the four lanes
-/// vectorize: octant reduction to t = min/max ∈ [0, 1], then t > tan(π/8) → (t − 1)/(t + 1) + π/4,
-/// then the odd Taylor series of atan to u^41 (|u| ≤ tan(π/8): truncation < 1e-17). Within a few
-/// ulp of std::atan2 (tested).
+/// atan2(y, x) for y >= 0 on one double: the lane kernel of detail/simd.hpp (atan2_nonnegative_v).
 inline double atan2_nonnegative(double y, double x) {
   return atan2_nonnegative_v<2>(f64x2{y, y}, f64x2{x, x})[0];
 }
