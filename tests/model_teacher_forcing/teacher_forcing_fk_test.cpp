@@ -10,6 +10,7 @@
 
 #include "../nn/gradcheck.hpp"
 #include "support.hpp"
+#include "random_normalizer.hpp"
 #include "tiny_mot.hpp"
 #include "wbwam/robots/g1_29dof_rev_1_0.hpp"
 
@@ -22,19 +23,6 @@ namespace {
 using robot = robots::g1_29dof_rev_1_0<double>;
 constexpr index_t A = 96, J = 29, T = 3;
 
-normalizer make_normalizer(pcg32& g) {
-  normalization_stats s;
-  s.mode = norm_mode::q01_q99;
-  s.dim = A;
-  s.q01.resize(1, A);
-  s.q99.resize(1, A);
-  for (index_t d = 0; d < A; ++d) {
-    s.q01(0, d) = uniform(g, -0.6, -0.2);
-    s.q99(0, d) = uniform(g, 0.2, 0.7);
-  }
-  return normalizer(s);
-}
-
 struct fixture {
   pcg32 g{400};
   nn::parameter_registry<double> reg;
@@ -44,7 +32,7 @@ struct fixture {
   std::vector<mat> video, action, text, proprio, target;
   std::vector<training_sample<double>> samples;
   std::vector<nn::cref<double>> targets;
-  fk_loss_model<robot> loss{robot{}, make_normalizer(g)};
+  fk_loss_model<robot> loss{robot{}, test::random_q01_q99_normalizer(g, A)};
   fk_loss_data<robot> data{loss, 3, T};
   training_fk_term<robot, double> fk;
   const shifted_uniform_sampler sampler{5.0};
