@@ -15,7 +15,9 @@ TEST(KinematicsBatch, SimdSinCosMatchesTheStandardLibrary) {
   double worst = 0;
   for (int trial = 0; trial < 20000; ++trial) {
     wbwam::simd<4> x(0.0), s, c;
-    for (std::size_t i = 0; i < 4; ++i) x.set(i, wbwam::uniform(g, -100.0, 100.0) * (i == 0 ? 0.01 : 1.0));
+    // Inputs as one rounded product each: `lo + (hi − lo)·u` may be contracted to an FMA in one
+    // evaluation and not in another (GCC, -march=native), which hands libm a value 1–2 ulp away.
+    for (std::size_t i = 0; i < 4; ++i) x.set(i, (wbwam::uniform01(g) - 0.5) * (i == 0 ? 2.0 : 200.0));
     wbwam::sin_cos(x, s, c);
     for (std::size_t i = 0; i < 4; ++i) {
       worst = std::max(worst, std::abs(s[i] - std::sin(x[i])));
