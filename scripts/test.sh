@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror), one run under
-# AddressSanitizer + UBSan, and the libFuzzer targets for a short time each.
+# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror), one clang++ run
+# under AddressSanitizer + UBSan, and the libFuzzer targets for a short time each.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -8,29 +8,33 @@ jobs=$(nproc)
 launcher=-DCMAKE_CXX_COMPILER_LAUNCHER=ccache
 # Let ccache share objects between clones of the repository (paths relative to the checkout).
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
+start=$SECONDS
+stage() { echo "== $1 == (at $((SECONDS - start)) s)"; }
 
-echo "== g++ Release =="
+stage "g++ Release"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_BENCHMARKS=ON $launcher >/dev/null
 cmake --build build -j"$jobs"
 (cd build && ctest -j"$jobs" --output-on-failure)
 
-echo "== clang++ Release =="
+stage "clang++ Release"
 cmake -S . -B build-clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release $launcher >/dev/null
 cmake --build build-clang -j"$jobs"
 (cd build-clang && ctest -j"$jobs" --output-on-failure -LE packaging)
 
-echo "== g++ AddressSanitizer + UBSan =="
+stage "clang++ AddressSanitizer + UBSan"
+# clang++ (Debug, so eigen_assert is live, at -O1): g++ under the sanitizers took over twice as long to
+# compile the unrolled kinematics kernels, which pushed the whole script past its time budget.
 san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS="-O1 -g $san" \
+cmake -S . -B build-asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS="-O1 -g $san" \
   -DCMAKE_EXE_LINKER_FLAGS="$san" $launcher >/dev/null
 cmake --build build-asan -j"$jobs"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   LSAN_OPTIONS=suppressions="$PWD/../scripts/lsan.supp" \
   ctest -j"$jobs" --output-on-failure -LE "packaging|compile_fail")
 
-echo "== clang++ libFuzzer =="
+stage "clang++ libFuzzer"
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_FUZZERS=ON \
   -DWBWAM_BUILD_TESTS=OFF -DWBWAM_BUILD_EXAMPLES=OFF -DWBWAM_FUZZ_SECONDS="${WBWAM_FUZZ_SECONDS:-20}" $launcher >/dev/null
 cmake --build build-fuzz -j"$jobs"
 (cd build-fuzz && ctest --output-on-failure -L fuzz)
-echo "all test stages passed"
+echo "all test stages passed in $((SECONDS - start)) s"

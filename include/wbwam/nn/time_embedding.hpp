@@ -14,9 +14,6 @@ namespace wbwam::nn {
 /// The model timestep of a noise level: t = 1000·σ (num_train_timesteps = 1000).
 inline double model_timestep(double sigma) { return 1000.0 * sigma; }
 
-/// Wan's `sinusoidal_embedding_1d(dim, t)` (Vaswani et al. 2017 §3.5, cos first):
-/// out[n] = [cos(t_n ω_0), …, cos(t_n ω_{h−1}), sin(t_n ω_0), …, sin(t_n ω_{h−1})],
-/// h = dim/2, ω_j = 10000^(−j/h). Computed in double. t [N], out [N, dim], dim even.
 namespace detail {
 /// The frequencies ω_j = 10000^(−j/h), j < h, of timestep_embedding (computed once per width;
 /// the same expression, so the same values).
@@ -25,34 +22,35 @@ inline void timestep_frequencies(index_t half, Eigen::VectorXd& w) {
   w.resize(half);
   for (index_t j = 0; j < half; ++j) w(j) = std::pow(10000.0, -static_cast<double>(j) / static_cast<double>(half));
 }
-template <class Scalar>
-void timestep_embedding_with(const Eigen::Ref<const Eigen::VectorXd>& t, const Eigen::VectorXd& w, mref<Scalar> out) {
+/// timestep_embedding with the frequencies given by `omega(j)` (a table or the expression itself).
+template <class Scalar, class Omega>
+void timestep_embedding_by(const Eigen::Ref<const Eigen::VectorXd>& t, Omega&& omega, mref<Scalar> out) {
   const index_t dim = out.cols(), half = dim / 2;
   WBWAM_CHECK(dim > 0 && dim % 2 == 0, "timestep_embedding: expected an even dim, got ", dim);
   detail::check_shape(out, t.size(), dim, "timestep_embedding output");
   for (index_t n = 0; n < t.size(); ++n) {
     WBWAM_CHECK(std::isfinite(t(n)), "timestep_embedding: expected finite timesteps, got t[", n, "] = ", t(n));
     for (index_t j = 0; j < half; ++j) {
-      out(n, j) = static_cast<Scalar>(std::cos(t(n) * w(j)));
-      out(n, half + j) = static_cast<Scalar>(std::sin(t(n) * w(j)));
-    }
-  }
-}
-}  // namespace detail
-
-template <class Scalar>
-void timestep_embedding(const Eigen::Ref<const Eigen::VectorXd>& t, mref<Scalar> out) {
-  const index_t dim = out.cols(), half = dim / 2;
-  WBWAM_CHECK(dim > 0 && dim % 2 == 0, "timestep_embedding: expected an even dim, got ", dim);
-  detail::check_shape(out, t.size(), dim, "timestep_embedding output");
-  for (index_t n = 0; n < t.size(); ++n) {
-    WBWAM_CHECK(std::isfinite(t(n)), "timestep_embedding: expected finite timesteps, got t[", n, "] = ", t(n));
-    for (index_t j = 0; j < half; ++j) {
-      const double w = std::pow(10000.0, -static_cast<double>(j) / static_cast<double>(half));
+      const double w = omega(j);
       out(n, j) = static_cast<Scalar>(std::cos(t(n) * w));
       out(n, half + j) = static_cast<Scalar>(std::sin(t(n) * w));
     }
   }
+}
+template <class Scalar>
+void timestep_embedding_with(const Eigen::Ref<const Eigen::VectorXd>& t, const Eigen::VectorXd& w, mref<Scalar> out) {
+  timestep_embedding_by<Scalar>(t, [&](index_t j) { return w(j); }, out);
+}
+}  // namespace detail
+
+/// Wan's `sinusoidal_embedding_1d(dim, t)` (Vaswani et al. 2017 §3.5, cos first):
+/// out[n] = [cos(t_n ω_0), …, cos(t_n ω_{h−1}), sin(t_n ω_0), …, sin(t_n ω_{h−1})],
+/// h = dim/2, ω_j = 10000^(−j/h). Computed in double. t [N], out [N, dim], dim even.
+template <class Scalar>
+void timestep_embedding(const Eigen::Ref<const Eigen::VectorXd>& t, mref<Scalar> out) {
+  const double half = static_cast<double>(out.cols() / 2);
+  detail::timestep_embedding_by<Scalar>(
+      t, [half](index_t j) { return std::pow(10000.0, -static_cast<double>(j) / half); }, out);
 }
 
 /// Wan's time MLP: e = W₂ silu(W₁ sinusoid(t) + b₁) + b₂  [N, D]  ("<prefix>time_embedding.{0,2}"),
