@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror), one clang++ run
+# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror), one g++ run
 # under AddressSanitizer + UBSan, and the libFuzzer targets for a short time each.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,11 +21,9 @@ cmake -S . -B build-clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Releas
 cmake --build build-clang -j"$jobs"
 (cd build-clang && ctest -j"$jobs" --output-on-failure -LE packaging)
 
-stage "clang++ AddressSanitizer + UBSan"
-# clang++ (Debug, so eigen_assert is live, at -O1): g++ under the sanitizers took over twice as long to
-# compile the unrolled kinematics kernels, which pushed the whole script past its time budget.
+stage "g++ AddressSanitizer + UBSan"
 san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-cmake -S . -B build-asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS="-O1 -g $san" \
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS="-O1 -g $san" \
   -DCMAKE_EXE_LINKER_FLAGS="$san" $launcher >/dev/null
 cmake --build build-asan -j"$jobs"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
