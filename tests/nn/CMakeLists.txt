@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 wbwam_add_test(test_nn_layers SOURCES layers_test.cpp)
+wbwam_add_test(test_nn_packed_gemm SOURCES packed_gemm_test.cpp)
 wbwam_add_test(test_nn_attention SOURCES attention_test.cpp)
 wbwam_add_test(test_nn_block SOURCES block_test.cpp)
 wbwam_add_test(test_nn_optim SOURCES optim_test.cpp)

@@ -96,7 +96,6 @@ class mot {
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
     matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
     std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
-    nn::vector<Scalar> scratch;                      // packed inputs of action_step's packed products
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
@@ -333,7 +332,7 @@ class mot {
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
     const bool packed = cache.blocks.size() == action_.size() && !cache.action_in.empty() && !cache.action_out.empty();
     if (packed)
-      act_in_.apply(cache.action_in, action, ws.xa[0], ws.scratch);
+      act_in_.apply(cache.action_in, action, ws.xa[0]);
     else
       act_in_.apply(action, ws.xa[0]);
     // The text cross-attention K/V of the chunk's context: from the cache, or recomputed when the
@@ -352,11 +351,11 @@ class mot {
       const auto* pk = packed ? &cache.blocks[l] : nullptr;
       action_[l].attention_inputs_apply(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q, lw.k.bottomRows(ta),
                                         lw.v_.bottomRows(ta), pk);
-      core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
+      core_.apply(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
       action_[l].finish_apply(lw.a, ws.xa[l], lw.o, ws.tt_a, ckv[l].k, ckv[l].v, ws.xa[l + 1], pk);
     }
     if (packed)
-      act_out_.apply(cache.action_out, ws.xa.back(), v_action, ws.scratch);
+      act_out_.apply(cache.action_out, ws.xa.back(), v_action);
     else
       act_out_.apply(ws.xa.back(), v_action);
   }

@@ -26,6 +26,7 @@ class sdpa {
     matrix<Scalar> probs;  // [H·Sq, Sk], head h in rows [h·Sq, (h+1)·Sq)
     matrix<Scalar> dp;
     vector<Scalar> rowdot;
+    detail::packed_weight<Scalar> kh, vh;  // apply's per-head packed k and vᵀ
   };
 
   sdpa() = default;
@@ -45,6 +46,19 @@ class sdpa {
     check(q, k, v, mask);
     detail::check_shape(out, q.rows(), inner_dim(), "sdpa output");
     detail::sdpa_forward(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, out);
+  }
+
+  /// Inference `forward` (nothing kept for backward but the probabilities): float and double run
+  /// both products through the packed kernel, other scalars `forward`'s products. Equal to
+  /// `forward` up to rounding; no allocation after the first call at a size.
+  void apply(
+      workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, const mask_matrix* mask, mref<Scalar> out) const {
+    check(q, k, v, mask);
+    detail::check_shape(out, q.rows(), inner_dim(), "sdpa output");
+    if constexpr (detail::gemm_vectorized<Scalar>)
+      detail::sdpa_apply(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, ws.kh, ws.vh, out);
+    else
+      detail::sdpa_forward(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, out);
   }
 
   /// Needs the q, k, v of the last forward on `ws` (the caller owns them). dq, dk, dv are written.
@@ -146,28 +160,26 @@ class qkv_projection {
     k_.pack(p.k);
     v_.pack(p.v);
   }
-  /// `apply` with packed projections; `scratch` holds the packed x.
+  /// `apply` with packed projections (no allocation).
   void apply(const packed& p,
              cref<Scalar> x,
              const rope_table<Scalar>* rope,
              mref<Scalar> q,
              mref<Scalar> k,
-             mref<Scalar> v,
-             vector<Scalar>& scratch) const {
+             mref<Scalar> v) const {
     detail::check_cols(x, model_dim(), "qkv_projection input");
     detail::check_shape(q, x.rows(), inner_dim(), "qkv_projection q");
     detail::check_shape(k, x.rows(), inner_dim(), "qkv_projection k");
     detail::check_shape(v, x.rows(), inner_dim(), "qkv_projection v");
-    detail::pack_input(x, scratch);  // one packed x for the three products
-    q_.apply_packed_input(p.q, scratch, q);
+    q_.apply(p.q, x, q);
     norm_q_.apply(q, q);
-    k_.apply_packed_input(p.k, scratch, k);
+    k_.apply(p.k, x, k);
     norm_k_.apply(k, k);
     if (rope) {
       rope_apply(*rope, q);
       rope_apply(*rope, k);
     }
-    v_.apply_packed_input(p.v, scratch, v);
+    v_.apply(p.v, x, v);
   }
 
   void forward(workspace& ws,
@@ -338,7 +350,6 @@ class cross_attention {
     typename rms_norm<Scalar>::workspace nq, nk;
     typename sdpa<Scalar>::workspace att;
     matrix<Scalar> qr, kr, q, k, v, a, da, dq, dk, dv, dqr, dkr, dca;
-    vector<Scalar> scratch;  // packed inputs of the packed inference path
   };
 
   cross_attention() = default;
@@ -413,13 +424,13 @@ class cross_attention {
     detail::ensure_shape(ws.q, s, inner_dim());
     detail::ensure_shape(ws.a, s, inner_dim());
     if (p)
-      q_.apply(p->q, x, ws.q, ws.scratch);
+      q_.apply(p->q, x, ws.q);
     else
       q_.apply(x, ws.q);
     norm_q_.apply(ws.q, ws.q);
-    core_.forward(ws.att, ws.q, k, v, nullptr, ws.a);
+    core_.apply(ws.att, ws.q, k, v, nullptr, ws.a);
     if (p)
-      o_.apply(p->o, ws.a, y, ws.scratch);
+      o_.apply(p->o, ws.a, y);
     else
       o_.apply(ws.a, y);
   }

@@ -40,7 +40,6 @@ class dit_block {
     typename feed_forward<Scalar>::workspace ff;
     matrix<Scalar> m, dm, h1, u1, q, k, v, a, ao, x1, h3, c, x2, h2, u2, f;
     matrix<Scalar> g, du, dh, dx1, dx2, dc, da, dao, dq, dk, dv;
-    vector<Scalar> scratch;  // packed inputs of the packed inference path
   };
 
   /// Every projection of the block packed for repeated inference (`pack`, then the `*_apply`
@@ -197,7 +196,7 @@ class dit_block {
     norm1_.apply(x, ws.h1);
     modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.h1);
     if (p)
-      qkv_.apply(p->qkv, ws.h1, rope, q, k, v, ws.scratch);
+      qkv_.apply(p->qkv, ws.h1, rope, q, k, v);
     else
       qkv_.apply(ws.h1, rope, q, k, v);
   }
@@ -223,7 +222,7 @@ class dit_block {
     detail::check_shape(a, s, inner_dim(), "dit_block attention output");
     for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.h2}) detail::ensure_shape(*b, s, d);
     if (p)
-      o_.apply(p->o, a, ws.ao, ws.scratch);
+      o_.apply(p->o, a, ws.ao);
     else
       o_.apply(a, ws.ao);
     ws.x1 = x;
@@ -236,7 +235,7 @@ class dit_block {
     norm2_.apply(ws.x1, ws.h2);
     modulate<Scalar>(ws.h2, ws.m, 3, tt, ws.h2);
     if (p)
-      ffn_.apply(p->ffn, ws.h2, ws.ao, ws.ff.h, ws.scratch);
+      ffn_.apply(p->ffn, ws.h2, ws.ao, ws.ff.h);
     else
       ffn_.apply(ws.h2, ws.ao, ws.ff.h);
     y = ws.x1;

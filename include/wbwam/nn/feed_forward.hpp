@@ -52,12 +52,12 @@ class feed_forward {
     fc1_.pack(p.fc1);
     fc2_.pack(p.fc2);
   }
-  /// `apply` with packed layers; `hidden` [S, hidden] and `scratch` are scratch buffers.
-  void apply(const packed& p, cref<Scalar> x, mref<Scalar> y, matrix<Scalar>& hidden, vector<Scalar>& scratch) const {
+  /// `apply` with packed layers; `hidden` [S, hidden] is a scratch buffer.
+  void apply(const packed& p, cref<Scalar> x, mref<Scalar> y, matrix<Scalar>& hidden) const {
     detail::ensure_shape(hidden, x.rows(), hidden_dim());
-    fc1_.apply(p.fc1, x, hidden, scratch);
+    fc1_.apply(p.fc1, x, hidden);
     act_.apply(hidden, hidden);
-    fc2_.apply(p.fc2, hidden, y, scratch);
+    fc2_.apply(p.fc2, hidden, y);
   }
   /// Inference forward with a local scratch buffer (allocates); hot loops use the 3-argument overload.
   void apply(cref<Scalar> x, mref<Scalar> y) const {

@@ -60,17 +60,11 @@ class linear {
   /// W and b packed once for repeated inference calls (a snapshot: repack after the weights change).
   using packed = detail::packed_weight<Scalar>;
   void pack(packed& p) const { detail::pack_weight(weight_->value, bias_ ? &bias_->value : nullptr, p); }
-  /// `apply` with the packed weights of `pack`; `scratch` holds the packed x (sized on first use).
-  void apply(const packed& p, cref<Scalar> x, mref<Scalar> y, vector<Scalar>& scratch) const {
+  /// `apply` with the packed weights of `pack` (no allocation).
+  void apply(const packed& p, cref<Scalar> x, mref<Scalar> y) const {
     WBWAM_CHECK(p.out == out_ && p.in == in_, "linear: packed weights of [", p.out, ", ", p.in, "], expected [", out_,
                 ", ", in_, "]");
-    detail::packed_apply(p, x, y, scratch);
-  }
-  /// `apply` with packed weights on an input already packed by detail::pack_input (of x.rows() rows).
-  void apply_packed_input(const packed& p, const vector<Scalar>& packed_x, mref<Scalar> y) const {
-    WBWAM_CHECK(p.out == out_ && p.in == in_, "linear: packed weights of [", p.out, ", ", p.in, "], expected [", out_,
-                ", ", in_, "]");
-    detail::packed_apply_packed_input(p, packed_x, y);
+    detail::packed_apply(p, x, y);
   }
 
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {

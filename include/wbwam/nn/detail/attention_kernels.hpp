@@ -6,6 +6,7 @@
 #include <limits>
 #include <utility>
 
+#include "wbwam/nn/detail/packed_gemm.hpp"
 #include "wbwam/nn/tensor.hpp"
 
 namespace wbwam::nn::detail {
@@ -70,6 +71,36 @@ void sdpa_forward(const cref<Scalar>& q,
     p.noalias() = scale * q.middleCols(h * head_dim, head_dim) * k.middleCols(h * head_dim, head_dim).transpose();
     masked_softmax_rows(p.data(), sq, sk, mask, 0);
     out.middleCols(h * head_dim, head_dim).noalias() = p * v.middleCols(h * head_dim, head_dim);
+  }
+}
+
+/// Inference sdpa_forward (float and double): the same softmax(scale · q_h k_hᵀ, mask) v_h, with
+/// both products through the packed kernel. scale · k_h [Sk, d] is packed as the weight of
+/// S_h = q_h (scale · k_h)ᵀ, and v_hᵀ [d, Sk] as the weight of O_h = P_h v_h; `kh`, `vh` are the
+/// packing buffers (sized on first use). Equal to sdpa_forward up to rounding.
+template <class Scalar>
+void sdpa_apply(const cref<Scalar>& q,
+                const cref<Scalar>& k,
+                const cref<Scalar>& v,
+                const mask_matrix* mask,
+                index_t heads,
+                index_t head_dim,
+                Scalar scale,
+                matrix<Scalar>& probs,
+                packed_weight<Scalar>& kh,
+                packed_weight<Scalar>& vh,
+                mref<Scalar>& out) {
+  const index_t sq = q.rows(), sk = k.rows(), d = head_dim;
+  ensure_shape(probs, heads * sq, sk);
+  for (index_t h = 0; h < heads; ++h) {
+    const index_t c0 = h * d;
+    pack_rows(k.data() + c0, k.outerStride(), sk, d, scale, kh);
+    pack_transposed(v.data() + c0, v.outerStride(), d, sk, vh);
+    mref<Scalar> p = probs.middleRows(h * sq, sq);
+    packed_apply(kh, cref<Scalar>(q.middleCols(c0, d)), p);
+    masked_softmax_rows(p.data(), sq, sk, mask, 0);
+    mref<Scalar> o = out.middleCols(c0, d);
+    packed_apply(vh, cref<Scalar>(p), o);
   }
 }
 
