@@ -1,9 +1,17 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# Built for AVX2 + FMA (PyTorch dispatches to AVX2/AVX-512 kernels at run time); a library user
-# chooses their own flags.
-add_executable(bench_nn bench_nn.cpp)
-target_link_libraries(bench_nn PRIVATE wbwam::wbwam benchmark::benchmark benchmark::benchmark_main)
-target_compile_options(bench_nn PRIVATE -Wall -Wextra -Wpedantic -Werror -mavx2 -mfma)
-add_executable(bench_mot bench_mot.cpp)
-target_link_libraries(bench_mot PRIVATE wbwam::wbwam benchmark::benchmark benchmark::benchmark_main)
-target_compile_options(bench_mot PRIVATE -Wall -Wextra -Wpedantic -Werror -mavx2 -mfma)
+# Built for the host (-march=native: AVX2/FMA, AVX-512 where present), as the kinematics benchmarks:
+# the packed inference kernel and Eigen's products use the widest vectors the flags allow, and
+# PyTorch, the comparison, picks its kernels at run time. The library itself takes no flags. Override
+# with -DWBWAM_NN_BENCH_ARCH="-mavx2;-mfma" (the build of the session-2 figures) or "" (baseline).
+set(WBWAM_NN_BENCH_ARCH "-march=native" CACHE STRING "Target flags of the network benchmarks")
+# GCC 12 reports Eigen 3.4's AVX-512 transposes (_mm512_undefined_ps in ptranspose) as
+# uninitialized; a known false positive in the system headers, not in wbwam code.
+set(_wbwam_nn_bench_warn -Wall -Wextra -Wpedantic -Werror)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND _wbwam_nn_bench_warn -Wno-maybe-uninitialized -Wno-uninitialized)
+endif()
+foreach(bench bench_nn bench_mot)
+  add_executable(${bench} ${bench}.cpp)
+  target_link_libraries(${bench} PRIVATE wbwam::wbwam benchmark::benchmark benchmark::benchmark_main)
+  target_compile_options(${bench} PRIVATE ${_wbwam_nn_bench_warn} ${WBWAM_NN_BENCH_ARCH})
+endforeach()

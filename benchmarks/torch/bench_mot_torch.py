@@ -7,7 +7,7 @@ structure) and the same sizes, batched the way a PyTorch user would write it.
   (1) one training step at batch 16: forward, flow-matching MSE losses, backward, grad-norm clip, AdamW
   (2) a 20-step action-only Euler denoise at batch 1 against cached frame-0 video K/V (no_grad)
 
-Usage: /usr/bin/python3 bench_mot_torch.py [--threads N] [--repeats R]
+Usage: /usr/bin/python3 bench_mot_torch.py [--threads N] [--repeats R] [--only NAME]
 Prints the median wall time of each (float32, eager mode) and, in parentheses, the median process CPU
 time (the steadier figure when other jobs share the cores; compare with Google Benchmark's CPU column).
 """
@@ -253,6 +253,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--only", default="", help="run only the measures whose name contains this")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     gen = torch.Generator().manual_seed(1)
@@ -308,6 +309,8 @@ def main():
     for name, fn, reps in (("training_step_batch16", train_step, args.repeats),
                            ("denoise20_cached", denoise, 4 * args.repeats),
                            ("prefill_and_denoise20", prefill_and_denoise, 4 * args.repeats)):
+        if args.only not in name:
+            continue
         wall, cpu = median_time(fn, reps)
         print(f"{name}_ms {1e3 * wall:.2f} (cpu {1e3 * cpu:.2f})")
 
