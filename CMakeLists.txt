@@ -11,6 +11,10 @@ option(WBWAM_BUILD_EXAMPLES "Build the examples and the wbwam tool" ${PROJECT_IS
 option(WBWAM_BUILD_BENCHMARKS "Build the Google Benchmark binaries (opt-in)" OFF)
 option(WBWAM_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(WBWAM_WITH_URDF "Provide wbwam::urdf (needs urdfdom)" ON)
+# The sanitizer stage of scripts/test.sh compiles the kinematics and FK-loss tests (and the CLI's
+# fk commands) at -O0: at -O1 under AddressSanitizer the fully unrolled FK kernels cost minutes per
+# translation unit, at -O0 about half, and those tests run in well under a second either way.
+option(WBWAM_KINEMATICS_TESTS_O0 "Build the kinematics/FK-loss tests and the CLI's fk commands at -O0" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 

@@ -1,4 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
+if(WBWAM_KINEMATICS_TESTS_O0)
+  add_compile_options(-O0)  # see the option in the top-level CMakeLists.txt
+endif()
 if(TARGET wbwam::urdf)
   wbwam_sources_use_data(fk_loss_test.cpp fk_loss_no_alloc_test.cpp fk_loss_cli_test.cpp)
   wbwam_add_test(fk_loss_test SOURCES fk_loss_test.cpp LIBS wbwam::urdf)

@@ -1,4 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
+if(WBWAM_KINEMATICS_TESTS_O0)
+  add_compile_options(-O0)  # see the option in the top-level CMakeLists.txt
+endif()
 # Kinematics tests. The Eigen-only tests always build; the KDL oracle, the generated-header drift
 # check, the variant models and the CLI test need urdfdom (wbwam::urdf) and KDL.
 
