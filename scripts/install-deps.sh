@@ -7,6 +7,7 @@ packages=(
   libgtest-dev libbenchmark-dev
   liborocos-kdl-dev libkdl-parser-dev
   python3-torch python3-numpy zlib1g-dev libopenblas0-pthread
+  libcli11-dev libyaml-cpp-dev libmujoco-dev
 )
 missing=()
 for p in "${packages[@]}"; do

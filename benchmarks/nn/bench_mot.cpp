@@ -84,7 +84,7 @@ void denoise(benchmark::State& state) {
     if (WithPrefill) f.net.prefill(wp, cache, frame0, grid.height, grid.width, text, proprio);
     a = noise;
     for (int k = 0; k < steps; ++k) {
-      f.net.action_step(wa, cache, a, 1000.0 * sigma[k], nullptr, v);
+      f.net.action_step(wa, cache, a, wbwam::model_timestep(sigma[k]), nullptr, v);
       a += static_cast<float>(sigma[k + 1] - sigma[k]) * v;
     }
     benchmark::DoNotOptimize(a.data());

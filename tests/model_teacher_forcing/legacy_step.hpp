@@ -27,15 +27,15 @@ training_loss mot_training_step(const mot<Scalar>& net,
     const index_t sv = s.grid.tokens(), f0 = s.grid.tokens_per_frame(), ta = s.action.rows();
     WBWAM_CHECK(s.grid.frames >= 2, "mot_training_step: expected >= 2 latent frames (frame 0 conditions), got ",
                 s.grid.frames);
-    nn::detail::check_shape(s.video, sv, c.latent_channels, "mot_training_step video");
-    nn::detail::check_cols(s.action, c.action_channels, "mot_training_step action");
+    nn::check_shape(s.video, sv, c.latent_channels, "mot_training_step video");
+    nn::check_cols(s.action, c.action_channels, "mot_training_step action");
     if (s.action_mask.size() != 0)
-      nn::detail::check_shape(s.action_mask, ta, c.action_channels, "mot_training_step action_mask");
+      nn::check_shape(s.action_mask, ta, c.action_channels, "mot_training_step action_mask");
     const auto sig = sample_video_action(video_sampler, action_sampler, g);
     const double sv_sigma = sig.video.value(), sa_sigma = sig.action.value();
     make_joint_mask(ws.mask, s.grid, ta, sample_action_video_access(g, s.has_video, cfg.p_all_video));
-    for (auto* m : {&ws.yv, &ws.uv, &ws.vv, &ws.dv}) nn::detail::ensure_shape(*m, sv, c.latent_channels);
-    for (auto* m : {&ws.ya, &ws.ua, &ws.va, &ws.da}) nn::detail::ensure_shape(*m, ta, c.action_channels);
+    for (auto* m : {&ws.yv, &ws.uv, &ws.vv, &ws.dv}) nn::ensure_shape(*m, sv, c.latent_channels);
+    for (auto* m : {&ws.ya, &ws.ua, &ws.va, &ws.da}) nn::ensure_shape(*m, ta, c.action_channels);
     for (index_t i = 0; i < ws.uv.size(); ++i) ws.uv.data()[i] = static_cast<Scalar>(standard_normal(g));
     for (index_t i = 0; i < ws.ua.size(); ++i) ws.ua.data()[i] = static_cast<Scalar>(standard_normal(g));
     // Noisy inputs, then targets u = ε − x₀ (ws.uv / ws.ua hold ε until here).

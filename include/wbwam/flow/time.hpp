@@ -74,8 +74,10 @@ void convert(std::span<const flow_time<From>> in, std::span<flow_time<To>> out) 
 /// Number of training timesteps the network's time embedding is scaled to (b.1).
 inline constexpr double num_train_timesteps = 1000.0;
 
-/// Model timestep fed to the network: 1000 * sigma (b.1, `timestep = 1000 sigma`).
-constexpr double model_timestep(sigma_time s) { return num_train_timesteps * s.value(); }
+/// Model timestep fed to the network: 1000 * sigma (b.1, `timestep = 1000 sigma`). The one
+/// definition: nn's time embedding, the training step and the inference engine all call it.
+constexpr double model_timestep(double sigma) { return num_train_timesteps * sigma; }
+constexpr double model_timestep(sigma_time s) { return model_timestep(s.value()); }
 
 namespace detail {
 /// phi_s(u) written as s u / (s u + (1 - u)): the same value, but the rounded denominator is never

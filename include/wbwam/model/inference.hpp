@@ -79,7 +79,7 @@ class inference_engine {
     ode_workspace<backend> wa(xa.shape);
     std::optional<typename backend::const_view> mask_a;
     if (in.action_mask) {
-      nn::detail::check_shape(*in.action_mask, ta, c.action_channels, "inference action_mask");
+      nn::check_shape(*in.action_mask, ta, c.action_channels, "inference action_mask");
       mask_a = backend::map_chunk(*in.action_mask);
     }
     if (mode == inference_mode::no_video) {
@@ -90,7 +90,7 @@ class inference_engine {
     }
     WBWAM_CHECK(in.grid.height >= 1 && in.grid.width >= 1,
                 "inference: expected a frame grid of at least 1x1, got ", in.grid.height, "x", in.grid.width);
-    nn::detail::check_shape(in.frame0, in.grid.tokens_per_frame(), c.latent_channels, "inference frame0");
+    nn::check_shape(in.frame0, in.grid.tokens_per_frame(), c.latent_channels, "inference frame0");
     if (mode == inference_mode::first_frame) {
       out.video.resize(0, c.latent_channels);
       net_->prefill(ws_video_, cache_, in.frame0, in.grid.height, in.grid.width, in.text, in.proprio);
@@ -115,7 +115,7 @@ class inference_engine {
       make_joint_mask(mask_, in.grid, ta, action_video_access::none);
       scratch_a_.setZero();
       const auto video_field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-        const mot_inputs<Scalar> mi{x.as_matrix(), in.grid,   1000.0 * sigma, scratch_a_,
+        const mot_inputs<Scalar> mi{x.as_matrix(), in.grid,   nn::model_timestep(sigma), scratch_a_,
                                     0.0,           in.text, in.proprio,     &mask_};
         net_->forward(ws_joint_, mi, v.as_matrix(), scratch_a_out_);
         v.as_matrix().topRows(f0).setZero();
@@ -125,7 +125,7 @@ class inference_engine {
       make_joint_mask(mask_, in.grid, ta, action_video_access::all);
       const auto action_field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
         const mot_inputs<Scalar> mi{out.video, in.grid,   0.0,         x.as_matrix(),
-                                    1000.0 * sigma, in.text, in.proprio, &mask_};
+                                    nn::model_timestep(sigma), in.text, in.proprio, &mask_};
         net_->forward(ws_joint_, mi, scratch_v_, v.as_matrix());
       };
       integrate_actions(action_field, sched_a, wa, xa, mask_a);
@@ -135,8 +135,8 @@ class inference_engine {
     make_joint_mask(mask_, in.grid, ta, action_video_access::all);
     const auto joint_field = [&](typename backend::const_view x_v, double s_v, typename backend::const_view x_a,
                                  double s_a, typename backend::view v_v, typename backend::view v_a) {
-      const mot_inputs<Scalar> mi{x_v.as_matrix(), in.grid,   1000.0 * s_v, x_a.as_matrix(),
-                                  1000.0 * s_a,    in.text, in.proprio,   &mask_};
+      const mot_inputs<Scalar> mi{x_v.as_matrix(), in.grid,   nn::model_timestep(s_v), x_a.as_matrix(),
+                                  nn::model_timestep(s_a),    in.text, in.proprio,   &mask_};
       net_->forward(ws_joint_, mi, v_v.as_matrix(), v_a.as_matrix());
     };
     const auto repin = [&](std::size_t, typename backend::view x_v, typename backend::view) {
@@ -153,7 +153,7 @@ class inference_engine {
                         typename backend::view xa,
                         const std::optional<typename backend::const_view>& mask) {
     const auto field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-      net_->action_step(ws_action_, cache_, x.as_matrix(), 1000.0 * sigma, nullptr, v.as_matrix());
+      net_->action_step(ws_action_, cache_, x.as_matrix(), nn::model_timestep(sigma), nullptr, v.as_matrix());
     };
     integrate_actions(field, sched, wa, xa, mask);
   }

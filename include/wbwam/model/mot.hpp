@@ -146,8 +146,8 @@ class mot {
   void forward(workspace& ws, const mot_inputs<Scalar>& in, mref<Scalar> v_video, mref<Scalar> v_action) const {
     const index_t sv = in.grid.tokens(), ta = in.action.rows();
     check_inputs(in);
-    nn::detail::check_shape(v_video, sv, cfg_.latent_channels, "mot v_video");
-    nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
+    nn::check_shape(v_video, sv, cfg_.latent_channels, "mot v_video");
+    nn::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
     prepare(ws, in.grid, ta);
     embed_context(ws, in.text, in.proprio);
     time_rows(ws, in.grid, in.t_video, ta, in.t_action);
@@ -173,34 +173,34 @@ class mot {
                               mref<Scalar> v_action) const {
     const index_t sv = in.grid.tokens(), ta = in.action.rows();
     WBWAM_CHECK(in.mask != nullptr, "mot teacher forcing: expected a mask (make_teacher_forcing_mask)");
-    nn::detail::check_shape(*in.mask, 2 * sv + ta, 2 * sv + ta, "mot teacher-forcing mask");
+    nn::check_shape(*in.mask, 2 * sv + ta, 2 * sv + ta, "mot teacher-forcing mask");
     check_inputs_teacher_forced(in, cond, t_cond);
-    nn::detail::check_shape(v_video, 2 * sv, cfg_.latent_channels, "mot teacher-forcing v_video");
-    nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
+    nn::check_shape(v_video, 2 * sv, cfg_.latent_channels, "mot teacher-forcing v_video");
+    nn::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
     prepare_action(ws, ta);
     prepare_video_doubled(ws, in.grid);
     embed_context(ws, in.text, in.proprio);
     // The action time rows of time_rows() (not time_rows itself: resizing its two-row / Sv-token video
     // buffers to the three rows / 2·Sv tokens below would allocate on every call).
-    nn::detail::ensure_size(ws.t_a, 1);
+    nn::ensure_size(ws.t_a, 1);
     ws.t_a(0) = in.t_action;
-    nn::detail::ensure_size(ws.tt_a, ta);
+    nn::ensure_size(ws.tt_a, ta);
     ws.tt_a.setZero();
-    nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
-    nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
+    nn::ensure_shape(ws.e_a, 1, cfg_.action_dim);
+    nn::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
     // Three video time rows: [0, t_video, t_cond]; conditioning frames ≥ 1 → row 2.
-    nn::detail::ensure_size(ws.t_v, 3);
+    nn::ensure_size(ws.t_v, 3);
     ws.t_v << 0.0, in.t_video, t_cond;
-    nn::detail::ensure_size(ws.tt_v, 2 * sv);
+    nn::ensure_size(ws.tt_v, 2 * sv);
     ws.tt_v.head(sv).setOnes();
     ws.tt_v.tail(sv).setConstant(2);
     ws.tt_v.head(in.grid.tokens_per_frame()).setZero();
     ws.tt_v.segment(sv, in.grid.tokens_per_frame()).setZero();
-    nn::detail::ensure_shape(ws.e_v, 3, cfg_.video_dim);
-    nn::detail::ensure_shape(ws.e0_v, 3, 6 * cfg_.video_dim);
+    nn::ensure_shape(ws.e_v, 3, cfg_.video_dim);
+    nn::ensure_shape(ws.e0_v, 3, 6 * cfg_.video_dim);
     time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
-    nn::detail::ensure_shape(ws.vin, 2 * sv, cfg_.latent_channels);
+    nn::ensure_shape(ws.vin, 2 * sv, cfg_.latent_channels);
     ws.vin.topRows(sv) = in.video;
     ws.vin.bottomRows(sv) = cond;
     patch_.forward(ws.patch, ws.vin, ws.xv[0]);
@@ -212,16 +212,16 @@ class mot {
   /// (accumulated). Inputs (latents, actions, text, proprio) are not differentiated.
   void backward(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action) const {
     const index_t sv = ws.xv[0].rows(), ta = ws.xa[0].rows();
-    nn::detail::check_shape(d_video, sv, cfg_.latent_channels, "mot backward d_video");
-    nn::detail::check_shape(d_action, ta, cfg_.action_channels, "mot backward d_action");
+    nn::check_shape(d_video, sv, cfg_.latent_channels, "mot backward d_video");
+    nn::check_shape(d_action, ta, cfg_.action_channels, "mot backward d_action");
     const index_t dvid = cfg_.video_dim, dact = cfg_.action_dim, lc = ws.ctx.rows();
-    for (auto* b : {&ws.dxv, &ws.dyv}) nn::detail::ensure_shape(*b, sv, dvid);
-    for (auto* b : {&ws.dxa, &ws.dya}) nn::detail::ensure_shape(*b, ta, dact);
-    nn::detail::ensure_shape(ws.de_v, ws.e_v.rows(), dvid);
-    nn::detail::ensure_shape(ws.de0_v, ws.e0_v.rows(), 6 * dvid);
-    nn::detail::ensure_shape(ws.de0_a, ws.e0_a.rows(), 6 * dact);
-    nn::detail::ensure_shape(ws.dctx_v, lc, dvid);
-    nn::detail::ensure_shape(ws.dctx_a, lc, dact);
+    for (auto* b : {&ws.dxv, &ws.dyv}) nn::ensure_shape(*b, sv, dvid);
+    for (auto* b : {&ws.dxa, &ws.dya}) nn::ensure_shape(*b, ta, dact);
+    nn::ensure_shape(ws.de_v, ws.e_v.rows(), dvid);
+    nn::ensure_shape(ws.de0_v, ws.e0_v.rows(), 6 * dvid);
+    nn::ensure_shape(ws.de0_a, ws.e0_a.rows(), 6 * dact);
+    nn::ensure_shape(ws.dctx_v, lc, dvid);
+    nn::ensure_shape(ws.dctx_a, lc, dact);
     ws.de_v.setZero();
     ws.de0_v.setZero();
     ws.de0_a.setZero();
@@ -232,7 +232,7 @@ class mot {
     for (std::size_t li = video_.size(); li-- > 0;) {
       auto& lw = ws.layers[li];
       const index_t s = sv + ta;
-      for (auto* b : {&lw.dq, &lw.dk, &lw.dv, &lw.da}) nn::detail::ensure_shape(*b, s, inner_dim());
+      for (auto* b : {&lw.dq, &lw.dk, &lw.dv, &lw.da}) nn::ensure_shape(*b, s, inner_dim());
       video_[li].finish_backward(lw.v, ws.tt_v, ws.dyv, ws.dxv, lw.da.topRows(sv), ws.dctx_v);
       action_[li].finish_backward(lw.a, ws.tt_a, ws.dya, ws.dxa, lw.da.bottomRows(ta), ws.dctx_a);
       core_.backward(lw.att, lw.q, lw.k, lw.v_, lw.da, lw.dq, lw.dk, lw.dv);
@@ -247,11 +247,11 @@ class mot {
     act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
     time_v_.backward(ws.time_v, ws.de_v, ws.de0_v);
     time_a_.backward(ws.time_a, nn::no_grad<Scalar>(), ws.de0_a);
-    nn::detail::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
-    nn::detail::ensure_shape(ws.dctx_in2, lc, cfg_.text_dim);
+    nn::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
+    nn::ensure_shape(ws.dctx_in2, lc, cfg_.text_dim);
     text_v_.backward(ws.text_v, ws.dctx_v, ws.dctx_in);
     text_a_.backward(ws.text_a, ws.dctx_a, ws.dctx_in2);
-    nn::detail::ensure_shape(ws.dprop, 1, cfg_.text_dim);
+    nn::ensure_shape(ws.dprop, 1, cfg_.text_dim);
     ws.dprop = ws.dctx_in.bottomRows(1) + ws.dctx_in2.bottomRows(1);
     proprio_.backward(ws.proprio, ws.dprop, nn::no_grad<Scalar>());
   }
@@ -268,7 +268,7 @@ class mot {
                cref<Scalar> proprio) const {
     const video_grid g0{1, height, width};
     const index_t sv = g0.tokens();
-    nn::detail::check_shape(frame0, sv, cfg_.latent_channels, "mot prefill frame0");
+    nn::check_shape(frame0, sv, cfg_.latent_channels, "mot prefill frame0");
     prepare_video(ws, g0);
     embed_context(ws, text, proprio);
     time_rows(ws, g0, 0.0, 0, 0.0);
@@ -318,17 +318,17 @@ class mot {
     const index_t ta = action.rows();
     WBWAM_CHECK(cache.layers.size() == video_.size(), "mot action_step: expected a cache of ", video_.size(),
                 " layers (call prefill first), got ", cache.layers.size());
-    nn::detail::check_shape(action, ta, cfg_.action_channels, "mot action_step action");
-    nn::detail::check_shape(v_action, ta, cfg_.action_channels, "mot action_step v_action");
+    nn::check_shape(action, ta, cfg_.action_channels, "mot action_step action");
+    nn::check_shape(v_action, ta, cfg_.action_channels, "mot action_step v_action");
     const index_t c = cache.layers[0].length();
-    if (mask) nn::detail::check_shape(*mask, ta, c + ta, "mot action_step mask");
+    if (mask) nn::check_shape(*mask, ta, c + ta, "mot action_step mask");
     prepare_action(ws, ta);
-    nn::detail::ensure_size(ws.t_a, 1);
+    nn::ensure_size(ws.t_a, 1);
     ws.t_a(0) = t_action;
-    nn::detail::ensure_size(ws.tt_a, ta);
+    nn::ensure_size(ws.tt_a, ta);
     ws.tt_a.setZero();
-    nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
-    nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
+    nn::ensure_shape(ws.e_a, 1, cfg_.action_dim);
+    nn::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
     const bool packed = cache.blocks.size() == action_.size() && !cache.action_in.empty() && !cache.action_out.empty();
     if (packed)
@@ -344,8 +344,8 @@ class mot {
     for (std::size_t l = 0; l < action_.size(); ++l) {
       auto& lw = ws.layers[l];
       const auto& kv = cache.layers[l];
-      for (auto* b : {&lw.k, &lw.v_}) nn::detail::ensure_shape(*b, c + ta, inner_dim());
-      for (auto* b : {&lw.q, &lw.o}) nn::detail::ensure_shape(*b, ta, inner_dim());
+      for (auto* b : {&lw.k, &lw.v_}) nn::ensure_shape(*b, c + ta, inner_dim());
+      for (auto* b : {&lw.q, &lw.o}) nn::ensure_shape(*b, ta, inner_dim());
       lw.k.topRows(c) = kv.k;
       lw.v_.topRows(c) = kv.v;
       const auto* pk = packed ? &cache.blocks[l] : nullptr;
@@ -366,12 +366,12 @@ class mot {
     WBWAM_CHECK(in.grid.frames >= 1 && in.grid.height >= 1 && in.grid.width >= 1,
                 "mot: expected a video grid of at least 1x1x1, got ", in.grid.frames, "x", in.grid.height, "x",
                 in.grid.width);
-    nn::detail::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
-    nn::detail::check_cols(in.action, cfg_.action_channels, "mot action");
-    nn::detail::check_cols(in.text, cfg_.text_dim, "mot text");
-    nn::detail::check_shape(in.proprio, 1, cfg_.proprio_dim, "mot proprio");
+    nn::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
+    nn::check_cols(in.action, cfg_.action_channels, "mot action");
+    nn::check_cols(in.text, cfg_.text_dim, "mot text");
+    nn::check_shape(in.proprio, 1, cfg_.proprio_dim, "mot proprio");
     WBWAM_CHECK(in.mask != nullptr, "mot: expected a joint attention mask (make_joint_mask)");
-    nn::detail::check_shape(*in.mask, sv + ta, sv + ta, "mot mask");
+    nn::check_shape(*in.mask, sv + ta, sv + ta, "mot mask");
     WBWAM_CHECK(std::isfinite(in.t_video) && std::isfinite(in.t_action), "mot: expected finite timesteps, got ",
                 in.t_video, ", ", in.t_action);
     WBWAM_CHECK(in.video.allFinite() && in.action.allFinite() && in.text.allFinite() && in.proprio.allFinite(),
@@ -401,11 +401,11 @@ class mot {
     WBWAM_CHECK(in.grid.frames >= 1 && in.grid.height >= 1 && in.grid.width >= 1,
                 "mot: expected a video grid of at least 1x1x1, got ", in.grid.frames, "x", in.grid.height, "x",
                 in.grid.width);
-    nn::detail::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
-    nn::detail::check_shape(cond, sv, cfg_.latent_channels, "mot conditioning-branch latents");
-    nn::detail::check_cols(in.action, cfg_.action_channels, "mot action");
-    nn::detail::check_cols(in.text, cfg_.text_dim, "mot text");
-    nn::detail::check_shape(in.proprio, 1, cfg_.proprio_dim, "mot proprio");
+    nn::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
+    nn::check_shape(cond, sv, cfg_.latent_channels, "mot conditioning-branch latents");
+    nn::check_cols(in.action, cfg_.action_channels, "mot action");
+    nn::check_cols(in.text, cfg_.text_dim, "mot text");
+    nn::check_shape(in.proprio, 1, cfg_.proprio_dim, "mot proprio");
     WBWAM_CHECK(std::isfinite(in.t_video) && std::isfinite(in.t_action) && std::isfinite(t_cond),
                 "mot: expected finite timesteps, got ", in.t_video, ", ", in.t_action, ", ", t_cond);
     WBWAM_CHECK(in.video.allFinite() && cond.allFinite() && in.action.allFinite() && in.text.allFinite() &&
@@ -417,7 +417,7 @@ class mot {
   void prepare_video_doubled(workspace& ws, const video_grid& g) const {
     if (ws.layers.size() != video_.size()) ws.layers.resize(video_.size());
     if (ws.xv.size() != video_.size() + 1) ws.xv.resize(video_.size() + 1);
-    for (auto& m : ws.xv) nn::detail::ensure_shape(m, 2 * g.tokens(), cfg_.video_dim);
+    for (auto& m : ws.xv) nn::ensure_shape(m, 2 * g.tokens(), cfg_.video_dim);
     const auto& r = ws.rope_grid;
     if (r.frames != -2 - g.frames || r.height != g.height || r.width != g.width) {
       nn::make_rope_3d(ws.rope_v, g.frames, g.height, g.width, cfg_.head_dim, cfg_.rope_theta);
@@ -442,20 +442,20 @@ class mot {
   void fill_context_kv(const matrix<Scalar>& context, std::vector<nn::kv_cache<Scalar>>& out) const {
     if (out.size() != action_.size()) out.resize(action_.size());
     for (std::size_t l = 0; l < action_.size(); ++l) {
-      for (auto* b : {&out[l].k, &out[l].v}) nn::detail::ensure_shape(*b, context.rows(), inner_dim());
+      for (auto* b : {&out[l].k, &out[l].v}) nn::ensure_shape(*b, context.rows(), inner_dim());
       action_[l].context_kv(context, out[l].k, out[l].v);
     }
   }
 
   void size_layer(layer_workspace& lw, index_t s) const {
-    for (auto* b : {&lw.q, &lw.k, &lw.v_, &lw.o}) nn::detail::ensure_shape(*b, s, inner_dim());
+    for (auto* b : {&lw.q, &lw.k, &lw.v_, &lw.o}) nn::ensure_shape(*b, s, inner_dim());
   }
 
   void prepare_action(workspace& ws, index_t ta) const {
     const std::size_t n = video_.size();
     if (ws.layers.size() != n) ws.layers.resize(n);
     if (ws.xa.size() != n + 1) ws.xa.resize(n + 1);
-    for (auto& m : ws.xa) nn::detail::ensure_shape(m, ta, cfg_.action_dim);
+    for (auto& m : ws.xa) nn::ensure_shape(m, ta, cfg_.action_dim);
     if (ws.rope_tokens != ta) {
       nn::make_rope_1d(ws.rope_a, ta, cfg_.head_dim, cfg_.rope_theta);
       ws.rope_tokens = ta;
@@ -470,7 +470,7 @@ class mot {
   void prepare_video(workspace& ws, const video_grid& g) const {
     if (ws.layers.size() != video_.size()) ws.layers.resize(video_.size());
     if (ws.xv.size() != video_.size() + 1) ws.xv.resize(video_.size() + 1);
-    for (auto& m : ws.xv) nn::detail::ensure_shape(m, g.tokens(), cfg_.video_dim);
+    for (auto& m : ws.xv) nn::ensure_shape(m, g.tokens(), cfg_.video_dim);
     const auto& r = ws.rope_grid;
     if (r.frames != g.frames || r.height != g.height || r.width != g.width) {
       nn::make_rope_3d(ws.rope_v, g.frames, g.height, g.width, cfg_.head_dim, cfg_.rope_theta);
@@ -480,12 +480,12 @@ class mot {
 
   /// ctx = [text; Linear(proprio)] → per-expert context MLPs.
   void embed_context(workspace& ws, cref<Scalar> text, cref<Scalar> proprio) const {
-    nn::detail::check_cols(text, cfg_.text_dim, "mot text");
-    nn::detail::check_shape(proprio, 1, cfg_.proprio_dim, "mot proprio");
+    nn::check_cols(text, cfg_.text_dim, "mot text");
+    nn::check_shape(proprio, 1, cfg_.proprio_dim, "mot proprio");
     const index_t lc = text.rows() + 1;
-    nn::detail::ensure_shape(ws.ctx, lc, cfg_.text_dim);
-    nn::detail::ensure_shape(ws.ctx_v, lc, cfg_.video_dim);
-    nn::detail::ensure_shape(ws.ctx_a, lc, cfg_.action_dim);
+    nn::ensure_shape(ws.ctx, lc, cfg_.text_dim);
+    nn::ensure_shape(ws.ctx_v, lc, cfg_.video_dim);
+    nn::ensure_shape(ws.ctx_a, lc, cfg_.action_dim);
     ws.ctx.topRows(lc - 1) = text;
     proprio_.forward(ws.proprio, proprio, ws.ctx.bottomRows(1));
     text_v_.forward(ws.text_v, ws.ctx, ws.ctx_v);
@@ -494,19 +494,19 @@ class mot {
 
   /// Video time rows [0, t_video] (frame 0 → row 0, later frames → row 1); action row [t_action].
   void time_rows(workspace& ws, const video_grid& g, double t_video, index_t ta, double t_action) const {
-    nn::detail::ensure_size(ws.t_v, 2);
+    nn::ensure_size(ws.t_v, 2);
     ws.t_v << 0.0, t_video;
-    nn::detail::ensure_size(ws.tt_v, g.tokens());
+    nn::ensure_size(ws.tt_v, g.tokens());
     ws.tt_v.setOnes();
     ws.tt_v.head(g.tokens_per_frame()).setZero();
-    nn::detail::ensure_size(ws.t_a, 1);
+    nn::ensure_size(ws.t_a, 1);
     ws.t_a(0) = t_action;
-    nn::detail::ensure_size(ws.tt_a, ta);
+    nn::ensure_size(ws.tt_a, ta);
     ws.tt_a.setZero();
-    nn::detail::ensure_shape(ws.e_v, 2, cfg_.video_dim);
-    nn::detail::ensure_shape(ws.e0_v, 2, 6 * cfg_.video_dim);
-    nn::detail::ensure_shape(ws.e_a, 1, cfg_.action_dim);
-    nn::detail::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
+    nn::ensure_shape(ws.e_v, 2, cfg_.video_dim);
+    nn::ensure_shape(ws.e0_v, 2, 6 * cfg_.video_dim);
+    nn::ensure_shape(ws.e_a, 1, cfg_.action_dim);
+    nn::ensure_shape(ws.e0_a, 1, 6 * cfg_.action_dim);
   }
 
   mot_config cfg_;

@@ -33,7 +33,7 @@ struct teacher_forcing_choice {
   action_video_access access = action_video_access::none;  ///< what the actions see of the conditioning branch
   bool noised = false;                                     ///< the conditioning branch is noised (else clean)
   double sigma_cond = 0.0;                                 ///< its σ_c (0 when clean)
-  double t_cond() const { return 1000.0 * sigma_cond; }    ///< the model timestep of its frames >= 1
+  double t_cond() const { return nn::model_timestep(sigma_cond); }    ///< the model timestep of its frames >= 1
 };
 
 /// Draws one sample's choice from `g`, in this order: the all / frame-0 access (uniform01 < p_all_video

@@ -110,7 +110,7 @@ double fk_sample_term(training_fk_term<Model, Scalar>& fk,
                       double scale) {
   using F = typename Model::scalar_type;
   const index_t t = va.rows(), d = va.cols();
-  nn::detail::check_shape(target, t, index_t(g1::body_dof), "mot_training_step fk target");
+  nn::check_shape(target, t, index_t(g1::body_dof), "mot_training_step fk target");
   const auto n = static_cast<std::size_t>(t * d);
   fk.v_hat.resize(n);
   fk.y_sigma.resize(n);
@@ -172,10 +172,10 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
     const index_t sv = s.grid.tokens(), f0 = s.grid.tokens_per_frame(), ta = s.action.rows();
     WBWAM_CHECK(s.grid.frames >= 2, "mot_training_step: expected >= 2 latent frames (frame 0 conditions), got ",
                 s.grid.frames);
-    nn::detail::check_shape(s.video, sv, c.latent_channels, "mot_training_step video");
-    nn::detail::check_cols(s.action, c.action_channels, "mot_training_step action");
+    nn::check_shape(s.video, sv, c.latent_channels, "mot_training_step video");
+    nn::check_cols(s.action, c.action_channels, "mot_training_step action");
     if (s.action_mask.size() != 0)
-      nn::detail::check_shape(s.action_mask, ta, c.action_channels, "mot_training_step action_mask");
+      nn::check_shape(s.action_mask, ta, c.action_channels, "mot_training_step action_mask");
     const auto sig = sample_video_action(video_sampler, action_sampler, g);
     const double sv_sigma = sig.video.value(), sa_sigma = sig.action.value();
     // Teacher forcing (flow-matching.md §b.3) only for samples with video: the others get neither
@@ -192,15 +192,15 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
       rec.access = sample_action_video_access(g, s.has_video, cfg.p_all_video);
       make_joint_mask(ws.mask, s.grid, ta, rec.access);
     }
-    for (auto* m : {&ws.yv, &ws.uv, &ws.vv, &ws.dv}) nn::detail::ensure_shape(*m, sv, c.latent_channels);
-    for (auto* m : {&ws.ya, &ws.ua, &ws.va, &ws.da}) nn::detail::ensure_shape(*m, ta, c.action_channels);
+    for (auto* m : {&ws.yv, &ws.uv, &ws.vv, &ws.dv}) nn::ensure_shape(*m, sv, c.latent_channels);
+    for (auto* m : {&ws.ya, &ws.ua, &ws.va, &ws.da}) nn::ensure_shape(*m, ta, c.action_channels);
     for (index_t i = 0; i < ws.uv.size(); ++i) ws.uv.data()[i] = static_cast<Scalar>(standard_normal(g));
     for (index_t i = 0; i < ws.ua.size(); ++i) ws.ua.data()[i] = static_cast<Scalar>(standard_normal(g));
     if (tf) {
       // The conditioning branch of the same clip: its own noise ε_c (drawn after ε_a, row-major, frame-0
       // rows drawn but unused) when noised; frame 0 always the clean latent.
-      nn::detail::ensure_shape(ws.cond, sv, c.latent_channels);
-      nn::detail::ensure_shape(ws.eps_cond, sv, c.latent_channels);  // sized either way: no allocation later
+      nn::ensure_shape(ws.cond, sv, c.latent_channels);
+      nn::ensure_shape(ws.eps_cond, sv, c.latent_channels);  // sized either way: no allocation later
       if (rec.cond_noised) {
         for (index_t i = 0; i < ws.eps_cond.size(); ++i)
           ws.eps_cond.data()[i] = static_cast<Scalar>(standard_normal(g));
@@ -219,12 +219,12 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
       ws.ya.array() *= s.action_mask.array();
       ws.ua.array() *= s.action_mask.array();
     }
-    const mot_inputs<Scalar> in{ws.yv,  s.grid,    1000.0 * sv_sigma,          ws.ya, 1000.0 * sa_sigma,
+    const mot_inputs<Scalar> in{ws.yv,  s.grid,    nn::model_timestep(sv_sigma),          ws.ya, nn::model_timestep(sa_sigma),
                                 s.text, s.proprio, tf ? &ws.mask_tf : &ws.mask};
     if (tf) {
       // [noisy; conditioning] → v̂ for 2·Sv rows; the loss reads the noisy rows only.
-      nn::detail::ensure_shape(ws.vv_tf, 2 * sv, c.latent_channels);
-      net.forward_teacher_forced(ws.net_tf, in, ws.cond, 1000.0 * rec.sigma_cond, ws.vv_tf, ws.va);
+      nn::ensure_shape(ws.vv_tf, 2 * sv, c.latent_channels);
+      net.forward_teacher_forced(ws.net_tf, in, ws.cond, nn::model_timestep(rec.sigma_cond), ws.vv_tf, ws.va);
       ws.vv = ws.vv_tf.topRows(sv);
     } else {
       net.forward(ws.net, in, ws.vv, ws.va);
@@ -249,7 +249,7 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
     }
     if (tf) {
       // The conditioning branch carries no loss: zero gradient into its output rows.
-      nn::detail::ensure_shape(ws.dv_tf, 2 * sv, c.latent_channels);
+      nn::ensure_shape(ws.dv_tf, 2 * sv, c.latent_channels);
       ws.dv_tf.topRows(sv) = ws.dv;
       ws.dv_tf.bottomRows(sv).setZero();
       net.backward(ws.net_tf, ws.dv_tf, ws.da);

@@ -56,22 +56,22 @@ class gelu {
   index_t output_dim() const { return dim_; }
 
   void apply(cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, dim_, "gelu input");
-    detail::check_shape(y, x.rows(), dim_, "gelu output");
+    check_cols(x, dim_, "gelu input");
+    check_shape(y, x.rows(), dim_, "gelu output");
     y.array() = Scalar(0.5) * x.array() * (Scalar(1) + (c() * (x.array() + k() * x.array().cube())).tanh());
   }
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, dim_, "gelu input");
-    detail::check_shape(y, x.rows(), dim_, "gelu output");
+    check_cols(x, dim_, "gelu input");
+    check_shape(y, x.rows(), dim_, "gelu output");
     ws.x = x;
-    detail::ensure_shape(ws.t, x.rows(), dim_);
+    ensure_shape(ws.t, x.rows(), dim_);
     ws.t.array() = (c() * (x.array() + k() * x.array().cube())).tanh();
     y.array() = Scalar(0.5) * x.array() * (Scalar(1) + ws.t.array());
   }
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    detail::check_shape(dy, ws.x.rows(), dim_, "gelu backward dy");
+    check_shape(dy, ws.x.rows(), dim_, "gelu backward dy");
     if (dx.size() == 0) return;
-    detail::check_shape(dx, ws.x.rows(), dim_, "gelu backward dx");
+    check_shape(dx, ws.x.rows(), dim_, "gelu backward dx");
     const auto x = ws.x.array();
     const auto t = ws.t.array();
     dx.array() = dy.array() * (Scalar(0.5) * (Scalar(1) + t) + Scalar(0.5) * c() * x * (Scalar(1) - t.square()) *
@@ -98,22 +98,22 @@ class silu_module {
   index_t output_dim() const { return dim_; }
 
   void apply(cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, dim_, "silu input");
-    detail::check_shape(y, x.rows(), dim_, "silu output");
+    check_cols(x, dim_, "silu input");
+    check_shape(y, x.rows(), dim_, "silu output");
     y.array() = x.array() / (Scalar(1) + (-x.array()).exp());
   }
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, dim_, "silu input");
-    detail::check_shape(y, x.rows(), dim_, "silu output");
+    check_cols(x, dim_, "silu input");
+    check_shape(y, x.rows(), dim_, "silu output");
     ws.x = x;
-    detail::ensure_shape(ws.s, x.rows(), dim_);
+    ensure_shape(ws.s, x.rows(), dim_);
     ws.s.array() = Scalar(1) / (Scalar(1) + (-x.array()).exp());
     y.array() = x.array() * ws.s.array();
   }
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    detail::check_shape(dy, ws.x.rows(), dim_, "silu backward dy");
+    check_shape(dy, ws.x.rows(), dim_, "silu backward dy");
     if (dx.size() == 0) return;
-    detail::check_shape(dx, ws.x.rows(), dim_, "silu backward dx");
+    check_shape(dx, ws.x.rows(), dim_, "silu backward dx");
     const auto s = ws.s.array();
     dx.array() = dy.array() * s * (Scalar(1) + ws.x.array() * (Scalar(1) - s));
   }

@@ -44,7 +44,7 @@ class sdpa {
   void forward(
       workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, const mask_matrix* mask, mref<Scalar> out) const {
     check(q, k, v, mask);
-    detail::check_shape(out, q.rows(), inner_dim(), "sdpa output");
+    check_shape(out, q.rows(), inner_dim(), "sdpa output");
     detail::sdpa_forward(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, out);
   }
 
@@ -54,7 +54,7 @@ class sdpa {
   void apply(
       workspace& ws, cref<Scalar> q, cref<Scalar> k, cref<Scalar> v, const mask_matrix* mask, mref<Scalar> out) const {
     check(q, k, v, mask);
-    detail::check_shape(out, q.rows(), inner_dim(), "sdpa output");
+    check_shape(out, q.rows(), inner_dim(), "sdpa output");
     if constexpr (detail::gemm_vectorized<Scalar>)
       detail::sdpa_apply(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, ws.kh, ws.vh, out);
     else
@@ -74,19 +74,19 @@ class sdpa {
     WBWAM_CHECK(ws.probs.rows() == heads_ * q.rows() && ws.probs.cols() == k.rows(),
                 "sdpa backward: expected the q, k of the last forward (", ws.probs.rows() / heads_, " x ",
                 ws.probs.cols(), " tokens), got ", q.rows(), " x ", k.rows());
-    detail::check_shape(dout, q.rows(), inner_dim(), "sdpa backward dout");
-    detail::check_shape(dq, q.rows(), inner_dim(), "sdpa backward dq");
-    detail::check_shape(dk, k.rows(), inner_dim(), "sdpa backward dk");
-    detail::check_shape(dv, v.rows(), inner_dim(), "sdpa backward dv");
+    check_shape(dout, q.rows(), inner_dim(), "sdpa backward dout");
+    check_shape(dq, q.rows(), inner_dim(), "sdpa backward dq");
+    check_shape(dk, k.rows(), inner_dim(), "sdpa backward dk");
+    check_shape(dv, v.rows(), inner_dim(), "sdpa backward dv");
     detail::sdpa_backward(q, k, v, ws.probs, dout, heads_, head_dim_, scale(), ws.dp, ws.rowdot, dq, dk, dv);
   }
 
  private:
   void check(const cref<Scalar>& q, const cref<Scalar>& k, const cref<Scalar>& v, const mask_matrix* mask) const {
-    detail::check_cols(q, inner_dim(), "sdpa q");
-    detail::check_cols(k, inner_dim(), "sdpa k");
-    detail::check_shape(v, k.rows(), inner_dim(), "sdpa v");
-    if (mask) detail::check_shape(*mask, q.rows(), k.rows(), "sdpa mask");
+    check_cols(q, inner_dim(), "sdpa q");
+    check_cols(k, inner_dim(), "sdpa k");
+    check_shape(v, k.rows(), inner_dim(), "sdpa v");
+    if (mask) check_shape(*mask, q.rows(), k.rows(), "sdpa mask");
   }
   index_t heads_ = 0, head_dim_ = 0;
 };
@@ -167,10 +167,10 @@ class qkv_projection {
              mref<Scalar> q,
              mref<Scalar> k,
              mref<Scalar> v) const {
-    detail::check_cols(x, model_dim(), "qkv_projection input");
-    detail::check_shape(q, x.rows(), inner_dim(), "qkv_projection q");
-    detail::check_shape(k, x.rows(), inner_dim(), "qkv_projection k");
-    detail::check_shape(v, x.rows(), inner_dim(), "qkv_projection v");
+    check_cols(x, model_dim(), "qkv_projection input");
+    check_shape(q, x.rows(), inner_dim(), "qkv_projection q");
+    check_shape(k, x.rows(), inner_dim(), "qkv_projection k");
+    check_shape(v, x.rows(), inner_dim(), "qkv_projection v");
     q_.apply(p.q, x, q);
     norm_q_.apply(q, q);
     k_.apply(p.k, x, k);
@@ -188,8 +188,8 @@ class qkv_projection {
                mref<Scalar> q,
                mref<Scalar> k,
                mref<Scalar> v) const {
-    detail::ensure_shape(ws.qr, x.rows(), inner_dim());
-    detail::ensure_shape(ws.kr, x.rows(), inner_dim());
+    ensure_shape(ws.qr, x.rows(), inner_dim());
+    ensure_shape(ws.kr, x.rows(), inner_dim());
     q_.forward(ws.lq, x, ws.qr);
     norm_q_.forward(ws.nq, ws.qr, q);
     k_.forward(ws.lk, x, ws.kr);
@@ -209,9 +209,9 @@ class qkv_projection {
                 cref<Scalar> dv,
                 mref<Scalar> dx) const {
     const index_t s = ws.qr.rows();
-    detail::ensure_shape(ws.g, s, inner_dim());
-    detail::ensure_shape(ws.dr, s, inner_dim());
-    detail::ensure_shape(ws.dxa, s, model_dim());
+    ensure_shape(ws.g, s, inner_dim());
+    ensure_shape(ws.dr, s, inner_dim());
+    ensure_shape(ws.dxa, s, model_dim());
     const bool want_dx = dx.size() != 0;
     mref<Scalar> dxa = want_dx ? mref<Scalar>(ws.dxa) : mref<Scalar>(dx);
     ws.g = dq;
@@ -279,10 +279,10 @@ class self_attention {
 
   void backward(workspace& ws, const rope_table<Scalar>* rope, cref<Scalar> dy, mref<Scalar> dx) const {
     const index_t s = ws.q.rows();
-    detail::ensure_shape(ws.da, s, inner_dim());
-    detail::ensure_shape(ws.dq, s, inner_dim());
-    detail::ensure_shape(ws.dk, s, inner_dim());
-    detail::ensure_shape(ws.dv, s, inner_dim());
+    ensure_shape(ws.da, s, inner_dim());
+    ensure_shape(ws.dq, s, inner_dim());
+    ensure_shape(ws.dk, s, inner_dim());
+    ensure_shape(ws.dv, s, inner_dim());
     o_.backward(ws.lo, dy, ws.da);
     core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
     qkv_.backward(ws.qkv, rope, ws.dq, ws.dk, ws.dv, dx);
@@ -312,13 +312,13 @@ class self_attention {
                       const kv_cache<Scalar>& cache,
                       const mask_matrix* mask,
                       mref<Scalar> y) const {
-    detail::check_cols(cache.k, inner_dim(), "kv_cache k");
-    detail::check_shape(cache.v, cache.length(), inner_dim(), "kv_cache v");
+    check_cols(cache.k, inner_dim(), "kv_cache k");
+    check_shape(cache.v, cache.length(), inner_dim(), "kv_cache v");
     const index_t s = x.rows(), c = cache.length();
-    detail::ensure_shape(ws.kc, c + s, inner_dim());
-    detail::ensure_shape(ws.vc, c + s, inner_dim());
-    detail::ensure_shape(ws.q, s, inner_dim());
-    detail::ensure_shape(ws.a, s, inner_dim());
+    ensure_shape(ws.kc, c + s, inner_dim());
+    ensure_shape(ws.vc, c + s, inner_dim());
+    ensure_shape(ws.q, s, inner_dim());
+    ensure_shape(ws.a, s, inner_dim());
     ws.kc.topRows(c) = cache.k;
     ws.vc.topRows(c) = cache.v;
     qkv_.apply(x, rope, ws.q, ws.kc.bottomRows(s), ws.vc.bottomRows(s));
@@ -328,10 +328,10 @@ class self_attention {
 
  private:
   void size(workspace& ws, index_t s) const {
-    detail::ensure_shape(ws.q, s, inner_dim());
-    detail::ensure_shape(ws.k, s, inner_dim());
-    detail::ensure_shape(ws.v, s, inner_dim());
-    detail::ensure_shape(ws.a, s, inner_dim());
+    ensure_shape(ws.q, s, inner_dim());
+    ensure_shape(ws.k, s, inner_dim());
+    ensure_shape(ws.v, s, inner_dim());
+    ensure_shape(ws.a, s, inner_dim());
   }
   qkv_projection<Scalar> qkv_;
   sdpa<Scalar> core_;
@@ -381,12 +381,12 @@ class cross_attention {
 
   void forward(workspace& ws, cref<Scalar> x, cref<Scalar> context, mref<Scalar> y) const {
     const index_t s = x.rows(), l = context.rows();
-    detail::ensure_shape(ws.qr, s, inner_dim());
-    detail::ensure_shape(ws.q, s, inner_dim());
-    detail::ensure_shape(ws.kr, l, inner_dim());
-    detail::ensure_shape(ws.k, l, inner_dim());
-    detail::ensure_shape(ws.v, l, inner_dim());
-    detail::ensure_shape(ws.a, s, inner_dim());
+    ensure_shape(ws.qr, s, inner_dim());
+    ensure_shape(ws.q, s, inner_dim());
+    ensure_shape(ws.kr, l, inner_dim());
+    ensure_shape(ws.k, l, inner_dim());
+    ensure_shape(ws.v, l, inner_dim());
+    ensure_shape(ws.a, s, inner_dim());
     q_.forward(ws.lq, x, ws.qr);
     norm_q_.forward(ws.nq, ws.qr, ws.q);
     k_.forward(ws.lk, context, ws.kr);
@@ -419,10 +419,10 @@ class cross_attention {
   void apply_with_kv(
       workspace& ws, cref<Scalar> x, cref<Scalar> k, cref<Scalar> v, mref<Scalar> y, const packed* p = nullptr) const {
     const index_t s = x.rows();
-    detail::check_shape(k, v.rows(), inner_dim(), "cross_attention cached k");
-    detail::check_cols(v, inner_dim(), "cross_attention cached v");
-    detail::ensure_shape(ws.q, s, inner_dim());
-    detail::ensure_shape(ws.a, s, inner_dim());
+    check_shape(k, v.rows(), inner_dim(), "cross_attention cached k");
+    check_cols(v, inner_dim(), "cross_attention cached v");
+    ensure_shape(ws.q, s, inner_dim());
+    ensure_shape(ws.a, s, inner_dim());
     if (p)
       q_.apply(p->q, x, ws.q);
     else
@@ -438,19 +438,19 @@ class cross_attention {
   /// dx [S, model_dim] and dcontext [L, context_dim] are overwritten (either may be empty to skip).
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx, mref<Scalar> dcontext) const {
     const index_t s = ws.q.rows(), l = ws.k.rows();
-    detail::ensure_shape(ws.da, s, inner_dim());
-    detail::ensure_shape(ws.dq, s, inner_dim());
-    detail::ensure_shape(ws.dk, l, inner_dim());
-    detail::ensure_shape(ws.dv, l, inner_dim());
+    ensure_shape(ws.da, s, inner_dim());
+    ensure_shape(ws.dq, s, inner_dim());
+    ensure_shape(ws.dk, l, inner_dim());
+    ensure_shape(ws.dv, l, inner_dim());
     o_.backward(ws.lo, dy, ws.da);
     core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
-    detail::ensure_shape(ws.dqr, s, inner_dim());
+    ensure_shape(ws.dqr, s, inner_dim());
     norm_q_.backward(ws.nq, ws.dq, ws.dqr);
     q_.backward(ws.lq, ws.dqr, dx);
-    detail::ensure_shape(ws.dkr, l, inner_dim());
+    ensure_shape(ws.dkr, l, inner_dim());
     norm_k_.backward(ws.nk, ws.dk, ws.dkr);
     const bool want_dc = dcontext.size() != 0;
-    detail::ensure_shape(ws.dca, l, context_dim());
+    ensure_shape(ws.dca, l, context_dim());
     k_.backward(ws.lk, ws.dkr, dcontext);
     v_.backward(ws.lv, ws.dv, want_dc ? mref<Scalar>(ws.dca) : mref<Scalar>(dcontext));
     if (want_dc) dcontext += ws.dca;

@@ -99,7 +99,7 @@ class dit_block {
                cref<Scalar> context,
                mref<Scalar> y) const {
     const index_t s = x.rows();
-    for (auto* b : {&ws.q, &ws.k, &ws.v, &ws.a}) detail::ensure_shape(*b, s, inner_dim());
+    for (auto* b : {&ws.q, &ws.k, &ws.v, &ws.a}) ensure_shape(*b, s, inner_dim());
     attention_inputs(ws, x, e0, tt, rope, ws.q, ws.k, ws.v);
     core_.forward(ws.att, ws.q, ws.k, ws.v, mask, ws.a);
     finish(ws, x, ws.a, tt, context, y);
@@ -115,7 +115,7 @@ class dit_block {
                 mref<Scalar> de0,
                 mref<Scalar> dcontext) const {
     const index_t s = ws.x1.rows();
-    for (auto* b : {&ws.da, &ws.dq, &ws.dk, &ws.dv}) detail::ensure_shape(*b, s, inner_dim());
+    for (auto* b : {&ws.da, &ws.dq, &ws.dk, &ws.dv}) ensure_shape(*b, s, inner_dim());
     finish_backward(ws, tt, dy, dx, ws.da, dcontext);
     core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
     attention_inputs_backward(ws, tt, rope, ws.dq, ws.dk, ws.dv, dx, de0);
@@ -134,10 +134,10 @@ class dit_block {
                         mref<Scalar> k,
                         mref<Scalar> v) const {
     const index_t s = x.rows(), d = cfg_.dim;
-    detail::check_cols(x, d, "dit_block x");
-    detail::ensure_shape(ws.h1, s, d);
-    detail::ensure_shape(ws.u1, s, d);
-    detail::ensure_shape(ws.m, e0.rows(), 6 * d);
+    check_cols(x, d, "dit_block x");
+    ensure_shape(ws.h1, s, d);
+    ensure_shape(ws.u1, s, d);
+    ensure_shape(ws.m, e0.rows(), 6 * d);
     mod_.forward(e0, ws.m);
     norm1_.forward(ws.n1, x, ws.h1);
     modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.u1);
@@ -149,9 +149,9 @@ class dit_block {
   void finish(
       workspace& ws, cref<Scalar> x, cref<Scalar> a, const time_index& tt, cref<Scalar> context, mref<Scalar> y) const {
     const index_t s = x.rows(), d = cfg_.dim;
-    detail::check_shape(y, s, d, "dit_block y");
-    detail::check_shape(a, s, inner_dim(), "dit_block attention output");
-    for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.x2, &ws.h2, &ws.u2, &ws.f}) detail::ensure_shape(*b, s, d);
+    check_shape(y, s, d, "dit_block y");
+    check_shape(a, s, inner_dim(), "dit_block attention output");
+    for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.x2, &ws.h2, &ws.u2, &ws.f}) ensure_shape(*b, s, d);
     o_.forward(ws.lo, a, ws.ao);
     ws.x1 = x;
     gated_residual<Scalar>(ws.ao, ws.m, 2, tt, ws.x1);
@@ -189,9 +189,9 @@ class dit_block {
                               mref<Scalar> v,
                               const packed* p = nullptr) const {
     const index_t s = x.rows(), d = cfg_.dim;
-    detail::check_cols(x, d, "dit_block x");
-    detail::ensure_shape(ws.h1, s, d);
-    detail::ensure_shape(ws.m, e0.rows(), 6 * d);
+    check_cols(x, d, "dit_block x");
+    ensure_shape(ws.h1, s, d);
+    ensure_shape(ws.m, e0.rows(), 6 * d);
     mod_.forward(e0, ws.m);
     norm1_.apply(x, ws.h1);
     modulate<Scalar>(ws.h1, ws.m, 0, tt, ws.h1);
@@ -218,9 +218,9 @@ class dit_block {
                     mref<Scalar> y,
                     const packed* p = nullptr) const {
     const index_t s = x.rows(), d = cfg_.dim;
-    detail::check_shape(y, s, d, "dit_block y");
-    detail::check_shape(a, s, inner_dim(), "dit_block attention output");
-    for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.h2}) detail::ensure_shape(*b, s, d);
+    check_shape(y, s, d, "dit_block y");
+    check_shape(a, s, inner_dim(), "dit_block attention output");
+    for (auto* b : {&ws.ao, &ws.x1, &ws.h3, &ws.c, &ws.h2}) ensure_shape(*b, s, d);
     if (p)
       o_.apply(p->o, a, ws.ao);
     else
@@ -251,10 +251,10 @@ class dit_block {
                        mref<Scalar> da,
                        mref<Scalar> dcontext) const {
     const index_t s = ws.x1.rows(), d = cfg_.dim;
-    detail::check_shape(dy, s, d, "dit_block backward dy");
-    detail::check_shape(dx_residual, s, d, "dit_block backward dx");
-    for (auto* b : {&ws.g, &ws.du, &ws.dh, &ws.dx1, &ws.dx2, &ws.dao}) detail::ensure_shape(*b, s, d);
-    detail::ensure_shape(ws.dm, ws.m.rows(), ws.m.cols());
+    check_shape(dy, s, d, "dit_block backward dy");
+    check_shape(dx_residual, s, d, "dit_block backward dx");
+    for (auto* b : {&ws.g, &ws.du, &ws.dh, &ws.dx1, &ws.dx2, &ws.dao}) ensure_shape(*b, s, d);
+    ensure_shape(ws.dm, ws.m.rows(), ws.m.cols());
     ws.dm.setZero();
     // y = x₂ + m₅ ⊙ f
     gated_residual_backward<Scalar>(ws.f, ws.m, 5, tt, dy, ws.g, ws.dm);
@@ -266,7 +266,7 @@ class dit_block {
     ws.dx1 = ws.dx2;
     if (has_cross_) {
       const bool want_dc = dcontext.size() != 0;
-      if (want_dc) detail::ensure_shape(ws.dc, dcontext.rows(), dcontext.cols());
+      if (want_dc) ensure_shape(ws.dc, dcontext.rows(), dcontext.cols());
       cross_.backward(ws.ca, ws.dx2, ws.dh, want_dc ? mref<Scalar>(ws.dc) : no_grad<Scalar>());
       if (want_dc) dcontext += ws.dc;
       norm3_.backward(ws.n3, ws.dh, ws.g);

@@ -39,7 +39,7 @@ class feed_forward {
   }
 
   void apply(cref<Scalar> x, mref<Scalar> y, matrix<Scalar>& scratch) const {
-    detail::ensure_shape(scratch, x.rows(), hidden_dim());
+    ensure_shape(scratch, x.rows(), hidden_dim());
     fc1_.apply(x, scratch);
     act_.apply(scratch, scratch);
     fc2_.apply(scratch, y);
@@ -54,7 +54,7 @@ class feed_forward {
   }
   /// `apply` with packed layers; `hidden` [S, hidden] is a scratch buffer.
   void apply(const packed& p, cref<Scalar> x, mref<Scalar> y, matrix<Scalar>& hidden) const {
-    detail::ensure_shape(hidden, x.rows(), hidden_dim());
+    ensure_shape(hidden, x.rows(), hidden_dim());
     fc1_.apply(p.fc1, x, hidden);
     act_.apply(hidden, hidden);
     fc2_.apply(p.fc2, hidden, y);
@@ -66,16 +66,16 @@ class feed_forward {
   }
 
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
-    detail::ensure_shape(ws.h, x.rows(), hidden_dim());
-    detail::ensure_shape(ws.a, x.rows(), hidden_dim());
+    ensure_shape(ws.h, x.rows(), hidden_dim());
+    ensure_shape(ws.a, x.rows(), hidden_dim());
     fc1_.forward(ws.l1, x, ws.h);
     act_.forward(ws.act, ws.h, ws.a);
     fc2_.forward(ws.l2, ws.a, y);
   }
 
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    detail::ensure_shape(ws.da, dy.rows(), hidden_dim());
-    detail::ensure_shape(ws.dh, dy.rows(), hidden_dim());
+    ensure_shape(ws.da, dy.rows(), hidden_dim());
+    ensure_shape(ws.dh, dy.rows(), hidden_dim());
     fc2_.backward(ws.l2, dy, ws.da);
     act_.backward(ws.act, ws.da, ws.dh);
     fc1_.backward(ws.l1, ws.dh, dx);

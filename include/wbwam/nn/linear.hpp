@@ -51,8 +51,8 @@ class linear {
   }
 
   void apply(cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, in_, "linear input");
-    detail::check_shape(y, x.rows(), out_, "linear output");
+    check_cols(x, in_, "linear input");
+    check_shape(y, x.rows(), out_, "linear output");
     y.noalias() = x * weight_->value.transpose();
     if (bias_) y.rowwise() += bias_->row();
   }
@@ -73,11 +73,11 @@ class linear {
   }
 
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    detail::check_shape(dy, ws.x.rows(), out_, "linear backward dy");
+    check_shape(dy, ws.x.rows(), out_, "linear backward dy");
     weight_->grad.noalias() += dy.transpose() * ws.x;
     if (bias_) bias_->grad.row(0) += dy.colwise().sum();
     if (dx.size() == 0) return;
-    detail::check_shape(dx, ws.x.rows(), in_, "linear backward dx");
+    check_shape(dx, ws.x.rows(), in_, "linear backward dx");
     dx.noalias() = dy * weight_->value;
   }
 

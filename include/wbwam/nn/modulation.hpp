@@ -54,16 +54,16 @@ class adaln_modulation {
 
   /// m [N, chunks·D] = e0 [N, chunks·D] + base (flattened), row by row.
   void forward(cref<Scalar> e0, mref<Scalar> m) const {
-    detail::check_cols(e0, chunks_ * dim_, "adaln_modulation e0");
-    detail::check_shape(m, e0.rows(), chunks_ * dim_, "adaln_modulation output");
+    check_cols(e0, chunks_ * dim_, "adaln_modulation e0");
+    check_shape(m, e0.rows(), chunks_ * dim_, "adaln_modulation output");
     m = e0.rowwise() + flat(base_->value);
   }
   /// ∂base += Σ_n dm[n]; de0 += dm (the time projection is shared by all blocks).
   void backward(cref<Scalar> dm, mref<Scalar> de0) const {
-    detail::check_cols(dm, chunks_ * dim_, "adaln_modulation backward dm");
+    check_cols(dm, chunks_ * dim_, "adaln_modulation backward dm");
     flat(base_->grad) += dm.colwise().sum();
     if (de0.size() == 0) return;
-    detail::check_shape(de0, dm.rows(), chunks_ * dim_, "adaln_modulation backward de0");
+    check_shape(de0, dm.rows(), chunks_ * dim_, "adaln_modulation backward de0");
     de0 += dm;
   }
 
@@ -87,7 +87,7 @@ void modulate(cref<Scalar> xn, cref<Scalar> m, index_t shift, const time_index& 
   const index_t d = xn.cols();
   detail::check_time_index(tt, xn.rows(), m.rows());
   WBWAM_CHECK(m.cols() >= (shift + 2) * d, "modulate: m has ", m.cols(), " columns, expected >= ", (shift + 2) * d);
-  detail::check_shape(out, xn.rows(), d, "modulate output");
+  check_shape(out, xn.rows(), d, "modulate output");
   for (index_t s = 0; s < xn.rows(); ++s) {
     const auto row = m.row(tt(s));
     out.row(s) = xn.row(s).cwiseProduct(row.segment((shift + 1) * d, d)) + xn.row(s) + row.segment(shift * d, d);
@@ -103,8 +103,8 @@ void modulate_backward(cref<Scalar> xn,
                        mref<Scalar> dxn,
                        mref<Scalar> dm) {
   const index_t d = xn.cols();
-  detail::check_shape(dm, m.rows(), m.cols(), "modulate backward dm");
-  detail::check_shape(dxn, xn.rows(), d, "modulate backward dxn");
+  check_shape(dm, m.rows(), m.cols(), "modulate backward dm");
+  check_shape(dxn, xn.rows(), d, "modulate backward dxn");
   for (index_t s = 0; s < xn.rows(); ++s) {
     const auto row = m.row(tt(s));
     dxn.row(s) = dout.row(s).cwiseProduct(row.segment((shift + 1) * d, d)) + dout.row(s);
@@ -119,7 +119,7 @@ void gated_residual(cref<Scalar> y, cref<Scalar> m, index_t gate, const time_ind
   const index_t d = y.cols();
   detail::check_time_index(tt, y.rows(), m.rows());
   WBWAM_CHECK(m.cols() >= (gate + 1) * d, "gated_residual: m has ", m.cols(), " columns, expected >= ", (gate + 1) * d);
-  detail::check_shape(x, y.rows(), d, "gated_residual x");
+  check_shape(x, y.rows(), d, "gated_residual x");
   for (index_t s = 0; s < y.rows(); ++s) x.row(s) += y.row(s).cwiseProduct(m.row(tt(s)).segment(gate * d, d));
 }
 /// Backward of gated_residual (the identity path passes dout through unchanged):
@@ -133,8 +133,8 @@ void gated_residual_backward(cref<Scalar> y,
                              mref<Scalar> dy,
                              mref<Scalar> dm) {
   const index_t d = y.cols();
-  detail::check_shape(dy, y.rows(), d, "gated_residual backward dy");
-  detail::check_shape(dm, m.rows(), m.cols(), "gated_residual backward dm");
+  check_shape(dy, y.rows(), d, "gated_residual backward dy");
+  check_shape(dm, m.rows(), m.cols(), "gated_residual backward dm");
   for (index_t s = 0; s < y.rows(); ++s) {
     dy.row(s) = dout.row(s).cwiseProduct(m.row(tt(s)).segment(gate * d, d));
     dm.row(tt(s)).segment(gate * d, d) += dout.row(s).cwiseProduct(y.row(s));

@@ -40,8 +40,8 @@ class layer_norm {
   /// Inference forward (no workspace, no allocation).
   void apply(cref<Scalar> x, mref<Scalar> y) const {
     using std::sqrt;
-    detail::check_cols(x, dim_, "layer_norm input");
-    detail::check_shape(y, x.rows(), dim_, "layer_norm output");
+    check_cols(x, dim_, "layer_norm input");
+    check_shape(y, x.rows(), dim_, "layer_norm output");
     const Scalar inv_d = Scalar(1) / static_cast<Scalar>(dim_);
     for (index_t i = 0; i < x.rows(); ++i) {
       const Scalar mu = x.row(i).sum() * inv_d;
@@ -52,8 +52,8 @@ class layer_norm {
   }
 
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, dim_, "layer_norm input");
-    detail::check_shape(y, x.rows(), dim_, "layer_norm output");
+    check_cols(x, dim_, "layer_norm input");
+    check_shape(y, x.rows(), dim_, "layer_norm output");
     detail::layer_norm_forward(x, eps_, ws.xhat, ws.rstd);
     if (affine())
       y = (ws.xhat.array().rowwise() * weight_->row().array()).rowwise() + bias_->row().array();
@@ -62,15 +62,15 @@ class layer_norm {
   }
 
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    detail::check_shape(dy, ws.xhat.rows(), dim_, "layer_norm backward dy");
+    check_shape(dy, ws.xhat.rows(), dim_, "layer_norm backward dy");
     if (affine()) {
       weight_->grad.row(0) += (dy.array() * ws.xhat.array()).colwise().sum().matrix();
       bias_->grad.row(0) += dy.colwise().sum();
     }
     if (dx.size() == 0) return;
-    detail::check_shape(dx, ws.xhat.rows(), dim_, "layer_norm backward dx");
+    check_shape(dx, ws.xhat.rows(), dim_, "layer_norm backward dx");
     if (affine()) {
-      detail::ensure_shape(ws.g, dy.rows(), dim_);
+      ensure_shape(ws.g, dy.rows(), dim_);
       ws.g = dy.array().rowwise() * weight_->row().array();
       detail::layer_norm_backward(ws.g, ws.xhat, ws.rstd, dx);
     } else {
@@ -111,26 +111,26 @@ class rms_norm {
   /// Inference forward (no workspace, no allocation).
   void apply(cref<Scalar> x, mref<Scalar> y) const {
     using std::sqrt;
-    detail::check_cols(x, dim_, "rms_norm input");
-    detail::check_shape(y, x.rows(), dim_, "rms_norm output");
+    check_cols(x, dim_, "rms_norm input");
+    check_shape(y, x.rows(), dim_, "rms_norm output");
     const Scalar inv_d = Scalar(1) / static_cast<Scalar>(dim_);
     for (index_t i = 0; i < x.rows(); ++i)
       y.row(i) = x.row(i).cwiseProduct(weight_->row()) * (Scalar(1) / sqrt(x.row(i).squaredNorm() * inv_d + eps_));
   }
 
   void forward(workspace& ws, cref<Scalar> x, mref<Scalar> y) const {
-    detail::check_cols(x, dim_, "rms_norm input");
-    detail::check_shape(y, x.rows(), dim_, "rms_norm output");
+    check_cols(x, dim_, "rms_norm input");
+    check_shape(y, x.rows(), dim_, "rms_norm output");
     detail::rms_norm_forward(x, eps_, ws.xhat, ws.rstd);
     y = ws.xhat.array().rowwise() * weight_->row().array();
   }
 
   void backward(workspace& ws, cref<Scalar> dy, mref<Scalar> dx) const {
-    detail::check_shape(dy, ws.xhat.rows(), dim_, "rms_norm backward dy");
+    check_shape(dy, ws.xhat.rows(), dim_, "rms_norm backward dy");
     weight_->grad.row(0) += (dy.array() * ws.xhat.array()).colwise().sum().matrix();
     if (dx.size() == 0) return;
-    detail::check_shape(dx, ws.xhat.rows(), dim_, "rms_norm backward dx");
-    detail::ensure_shape(ws.g, dy.rows(), dim_);
+    check_shape(dx, ws.xhat.rows(), dim_, "rms_norm backward dx");
+    ensure_shape(ws.g, dy.rows(), dim_);
     ws.g = dy.array().rowwise() * weight_->row().array();
     detail::rms_norm_backward(ws.g, ws.xhat, ws.rstd, dx);
   }

@@ -40,12 +40,12 @@ class output_head {
   }
 
   void forward(workspace& ws, cref<Scalar> x, cref<Scalar> e, const time_index& tt, mref<Scalar> y) const {
-    detail::check_cols(e, dim_, "output_head e");
-    detail::ensure_shape(ws.m, e.rows(), 2 * dim_);
+    check_cols(e, dim_, "output_head e");
+    ensure_shape(ws.m, e.rows(), 2 * dim_);
     ws.m.leftCols(dim_) = e.rowwise() + base_->value.row(0);
     ws.m.rightCols(dim_) = e.rowwise() + base_->value.row(1);
-    detail::ensure_shape(ws.h, x.rows(), dim_);
-    detail::ensure_shape(ws.u, x.rows(), dim_);
+    ensure_shape(ws.h, x.rows(), dim_);
+    ensure_shape(ws.u, x.rows(), dim_);
     norm_.forward(ws.n, x, ws.h);
     modulate<Scalar>(ws.h, ws.m, 0, tt, ws.u);
     head_.forward(ws.l, ws.u, y);
@@ -54,9 +54,9 @@ class output_head {
   /// dy → dx (overwritten), de += ∂L/∂e.
   void backward(workspace& ws, const time_index& tt, cref<Scalar> dy, mref<Scalar> dx, mref<Scalar> de) const {
     const index_t s = ws.h.rows();
-    detail::ensure_shape(ws.du, s, dim_);
-    detail::ensure_shape(ws.dh, s, dim_);
-    detail::ensure_shape(ws.dm, ws.m.rows(), 2 * dim_);
+    ensure_shape(ws.du, s, dim_);
+    ensure_shape(ws.dh, s, dim_);
+    ensure_shape(ws.dm, ws.m.rows(), 2 * dim_);
     ws.dm.setZero();
     head_.backward(ws.l, dy, ws.du);
     modulate_backward<Scalar>(ws.h, ws.m, 0, tt, ws.du, ws.dh, ws.dm);
@@ -64,7 +64,7 @@ class output_head {
     base_->grad.row(0) += ws.dm.leftCols(dim_).colwise().sum();
     base_->grad.row(1) += ws.dm.rightCols(dim_).colwise().sum();
     if (de.size() == 0) return;
-    detail::check_shape(de, ws.m.rows(), dim_, "output_head backward de");
+    check_shape(de, ws.m.rows(), dim_, "output_head backward de");
     de += ws.dm.leftCols(dim_) + ws.dm.rightCols(dim_);
   }
 

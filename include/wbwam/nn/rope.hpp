@@ -48,8 +48,8 @@ template <class Scalar>
 void make_rope_1d(rope_table<Scalar>& t, index_t tokens, index_t head_dim, double theta = 10000.0, index_t offset = 0) {
   WBWAM_CHECK(head_dim > 0 && head_dim % 2 == 0, "rope 1-D: expected an even head_dim, got ", head_dim);
   WBWAM_CHECK(tokens >= 0 && theta > 0, "rope 1-D: expected tokens >= 0 and theta > 0, got ", tokens, ", ", theta);
-  detail::ensure_shape(t.cos, tokens, head_dim / 2);
-  detail::ensure_shape(t.sin, tokens, head_dim / 2);
+  ensure_shape(t.cos, tokens, head_dim / 2);
+  ensure_shape(t.sin, tokens, head_dim / 2);
   for (index_t s = 0; s < tokens; ++s) detail::rope_fill(t, s, 0, head_dim, static_cast<double>(s + offset), theta);
 }
 
@@ -69,8 +69,8 @@ void make_rope_3d(rope_table<Scalar>& t,
   WBWAM_CHECK(frames >= 0 && height >= 0 && width >= 0, "rope 3-D: expected a non-negative grid, got ", frames, "x",
               height, "x", width);
   const index_t tokens = frames * height * width;
-  detail::ensure_shape(t.cos, tokens, head_dim / 2);
-  detail::ensure_shape(t.sin, tokens, head_dim / 2);
+  ensure_shape(t.cos, tokens, head_dim / 2);
+  ensure_shape(t.sin, tokens, head_dim / 2);
   for (index_t f = 0; f < frames; ++f)
     for (index_t y = 0; y < height; ++y)
       for (index_t x = 0; x < width; ++x) {

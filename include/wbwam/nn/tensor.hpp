@@ -46,7 +46,8 @@ mref<Scalar> no_grad() {
   return mref<Scalar>(empty);
 }
 
-namespace detail {
+// Workspace and argument helpers, public so that modules built on nn (model/, downstream code)
+// size their buffers and check their arguments the way nn does.
 
 /// Resize a workspace buffer only when its shape changes (allocation happens at warm-up only).
 template <class M>
@@ -69,5 +70,4 @@ inline void check_cols(const M& m, index_t cols, const char* what) {
   WBWAM_CHECK(m.cols() == cols, what, ": expected ", cols, " columns, got [", m.rows(), ", ", m.cols(), "]");
 }
 
-}  // namespace detail
 }  // namespace wbwam::nn

@@ -6,13 +6,14 @@
 #include <cmath>
 #include <string>
 
+#include "wbwam/flow/time.hpp"
 #include "wbwam/nn/activations.hpp"
 #include "wbwam/nn/linear.hpp"
 
 namespace wbwam::nn {
 
-/// The model timestep of a noise level: t = 1000·σ (num_train_timesteps = 1000).
-inline double model_timestep(double sigma) { return 1000.0 * sigma; }
+/// The model timestep of a noise level: t = 1000·σ (flow/time.hpp, num_train_timesteps = 1000).
+using ::wbwam::model_timestep;
 
 namespace detail {
 /// The frequencies ω_j = 10000^(−j/h), j < h, of timestep_embedding (computed once per width;
@@ -27,7 +28,7 @@ template <class Scalar, class Omega>
 void timestep_embedding_by(const Eigen::Ref<const Eigen::VectorXd>& t, Omega&& omega, mref<Scalar> out) {
   const index_t dim = out.cols(), half = dim / 2;
   WBWAM_CHECK(dim > 0 && dim % 2 == 0, "timestep_embedding: expected an even dim, got ", dim);
-  detail::check_shape(out, t.size(), dim, "timestep_embedding output");
+  check_shape(out, t.size(), dim, "timestep_embedding output");
   for (index_t n = 0; n < t.size(); ++n) {
     WBWAM_CHECK(std::isfinite(t(n)), "timestep_embedding: expected finite timesteps, got t[", n, "] = ", t(n));
     for (index_t j = 0; j < half; ++j) {
@@ -89,10 +90,10 @@ class time_embedder {
   /// t [N] model timesteps → e [N, D], e0 [N, chunks·D].
   void forward(workspace& ws, const Eigen::Ref<const Eigen::VectorXd>& t, mref<Scalar> e, mref<Scalar> e0) const {
     const index_t n = t.size();
-    detail::ensure_shape(ws.s, n, freq_dim());
-    detail::ensure_shape(ws.h, n, dim());
-    detail::ensure_shape(ws.a, n, dim());
-    detail::ensure_shape(ws.b, n, dim());
+    ensure_shape(ws.s, n, freq_dim());
+    ensure_shape(ws.h, n, dim());
+    ensure_shape(ws.a, n, dim());
+    ensure_shape(ws.b, n, dim());
     detail::timestep_frequencies(freq_dim() / 2, ws.freqs);
     detail::timestep_embedding_with<Scalar>(t, ws.freqs, ws.s);
     l1_.forward(ws.l1, ws.s, ws.h);
@@ -106,14 +107,14 @@ class time_embedder {
   /// ∂L/∂e (may be empty: e unused) and ∂L/∂e0 → parameter gradients (timesteps are not differentiated).
   void backward(workspace& ws, cref<Scalar> de, cref<Scalar> de0) const {
     const index_t n = ws.e.rows();
-    detail::ensure_shape(ws.db, n, dim());
-    detail::ensure_shape(ws.de, n, dim());
-    detail::ensure_shape(ws.da, n, dim());
-    detail::ensure_shape(ws.dh, n, dim());
+    ensure_shape(ws.db, n, dim());
+    ensure_shape(ws.de, n, dim());
+    ensure_shape(ws.da, n, dim());
+    ensure_shape(ws.dh, n, dim());
     l3_.backward(ws.l3, de0, ws.db);
     ws.de = ws.db.cwiseProduct(ws.e.unaryExpr([](Scalar v) { return silu_grad(v); }));
     if (de.size() != 0) {
-      detail::check_shape(de, n, dim(), "time_embedder backward de");
+      check_shape(de, n, dim(), "time_embedder backward de");
       ws.de += de;
     }
     l2_.backward(ws.l2, ws.de, ws.da);

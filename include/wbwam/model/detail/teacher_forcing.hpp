@@ -37,15 +37,15 @@ void make_conditioning_branch(
   WBWAM_CHECK(std::isfinite(sigma_cond) && sigma_cond >= 0 && sigma_cond <= 1,
               "make_conditioning_branch: expected sigma_cond in [0, 1], got ", sigma_cond);
   const index_t sv = grid.tokens(), f0 = grid.tokens_per_frame();
-  nn::detail::check_shape(clean, sv, clean.cols(), "make_conditioning_branch clean latents");
-  nn::detail::check_shape(out, sv, clean.cols(), "make_conditioning_branch out");
+  nn::check_shape(clean, sv, clean.cols(), "make_conditioning_branch clean latents");
+  nn::check_shape(out, sv, clean.cols(), "make_conditioning_branch out");
   if (eps.size() == 0) {
     WBWAM_CHECK(sigma_cond == 0, "make_conditioning_branch: expected noise eps [", sv, ", ", clean.cols(),
                 "] for sigma_cond ", sigma_cond, ", got none");
     out = clean;
     return;
   }
-  nn::detail::check_shape(eps, sv, clean.cols(), "make_conditioning_branch eps");
+  nn::check_shape(eps, sv, clean.cols(), "make_conditioning_branch eps");
   // The path of flow-matching.md §b.1 (the same expression as the step's noisy branch), frame 0 clean.
   out = static_cast<Scalar>(1 - sigma_cond) * clean + static_cast<Scalar>(sigma_cond) * eps;
   out.topRows(f0) = clean.topRows(f0);
