@@ -11,6 +11,10 @@ option(WBWAM_BUILD_EXAMPLES "Build the examples and the wbwam tool" ${PROJECT_IS
 option(WBWAM_BUILD_BENCHMARKS "Build the Google Benchmark binaries (opt-in)" OFF)
 option(WBWAM_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(WBWAM_WITH_URDF "Provide wbwam::urdf (needs urdfdom)" ON)
+# wbwam::instances: the MoT, its inference engine and the nn modules for float and double compiled
+# once (src/instances); its users see WBWAM_EXTERN_TEMPLATES and skip those instantiations. The
+# tests, examples and tools link it; downstream projects may (opt-in), or stay header-only.
+option(WBWAM_BUILD_INSTANCES "Build wbwam::instances, the big templates compiled once" ${PROJECT_IS_TOP_LEVEL})
 # The sanitizer stage of scripts/test.sh compiles the kinematics and FK-loss tests (and the CLI's
 # fk commands) at -O0: at -O1 under AddressSanitizer the fully unrolled FK kernels cost minutes per
 # translation unit, at -O0 about half, and those tests run in well under a second either way.
@@ -52,6 +56,19 @@ if(WBWAM_WITH_URDF)
   else()
     message(STATUS "wbwam: urdfdom not found, wbwam::urdf is not provided")
   endif()
+endif()
+
+# --- wbwam::instances: explicit instantiations (opt-in, see docs/build.md) ----------------
+if(WBWAM_BUILD_INSTANCES)
+  add_library(wbwam_instances STATIC src/instances/nn.cpp src/instances/mot_float.cpp src/instances/mot_double.cpp)
+  add_library(wbwam::instances ALIAS wbwam_instances)
+  target_link_libraries(wbwam_instances PUBLIC wbwam)
+  target_compile_definitions(wbwam_instances PUBLIC WBWAM_EXTERN_TEMPLATES=1)
+  set_target_properties(wbwam_instances PROPERTIES EXPORT_NAME instances POSITION_INDEPENDENT_CODE ON)
+  if(PROJECT_IS_TOP_LEVEL)
+    target_compile_options(wbwam_instances PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  endif()
+  list(APPEND WBWAM_EXPORTED wbwam_instances)
 endif()
 
 # --- install + export ---------------------------------------------------------------------

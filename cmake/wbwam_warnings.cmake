@@ -2,8 +2,18 @@
 set(WBWAM_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 # Location of the shipped data (URDFs, motion clips) for tests and examples in the build tree.
 set(WBWAM_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
+# wbwam_target_defaults(target): the project's own programs (tests, examples, tools) compile with the
+# warnings above and link the pre-compiled instantiations (wbwam::instances, when built), so the MoT
+# and the nn modules are not instantiated again in each of them. The benchmarks, built for the
+# host's vector extensions, do not.
 function(wbwam_target_defaults target)
   target_compile_options(${target} PRIVATE ${WBWAM_WARNINGS})
+  if(TARGET wbwam::instances)
+    get_target_property(_type ${target} TYPE)
+    if(_type STREQUAL "EXECUTABLE")
+      target_link_libraries(${target} PRIVATE wbwam::instances)
+    endif()
+  endif()
 endfunction()
 # wbwam_sources_use_data(a.cpp b.cpp): these sources (in the calling directory) see WBWAM_DATA_DIR.
 # Only the files that read data get the (clone-specific) absolute path, so every other translation

@@ -34,7 +34,7 @@ cmake --build build-asan -j"$jobs"
 
 stage "clang++ libFuzzer"
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_FUZZERS=ON \
-  -DWBWAM_BUILD_TESTS=OFF -DWBWAM_BUILD_EXAMPLES=OFF -DWBWAM_FUZZ_SECONDS="${WBWAM_FUZZ_SECONDS:-20}" $launcher >/dev/null
+  -DWBWAM_BUILD_TESTS=OFF -DWBWAM_BUILD_EXAMPLES=OFF -DWBWAM_BUILD_INSTANCES=OFF -DWBWAM_FUZZ_SECONDS="${WBWAM_FUZZ_SECONDS:-20}" $launcher >/dev/null
 cmake --build build-fuzz -j"$jobs"
 (cd build-fuzz && ctest --output-on-failure -L fuzz)
 echo "all test stages passed in $((SECONDS - start)) s"

@@ -61,3 +61,17 @@ std::string concat(Args&&... args) {
 #include <cassert>
 #define WBWAM_ASSERT(cond) assert(cond)
 #endif
+
+/// Explicit-instantiation declarations of the big class templates for float and double, written
+/// once at the end of each heavy header (nn modules, the MoT, the inference engine). Off by default:
+/// wbwam stays header-only. A project that defines WBWAM_EXTERN_TEMPLATES (and links the
+/// instantiation library wbwam::instances, which defines it for its users) compiles each of them
+/// once instead of in every translation unit (docs/build.md).
+#ifdef WBWAM_EXTERN_TEMPLATES
+#define WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(...)     \
+  extern template class __VA_ARGS__<float>;        \
+  extern template class __VA_ARGS__<double>
+#else
+#define WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(...) static_assert(true)
+#endif
+

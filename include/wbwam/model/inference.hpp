@@ -174,4 +174,6 @@ class inference_engine {
   matrix<Scalar> scratch_a_, scratch_v_, scratch_a_out_;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(inference_engine);
+
 }  // namespace wbwam::model

@@ -518,4 +518,6 @@ class mot {
   nn::sdpa<Scalar> core_;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(mot);
+
 }  // namespace wbwam::model

@@ -122,4 +122,7 @@ class silu_module {
   index_t dim_ = 0;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(gelu);
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(silu_module);
+
 }  // namespace wbwam::nn

@@ -462,4 +462,9 @@ class cross_attention {
   sdpa<Scalar> core_;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(sdpa);
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(qkv_projection);
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(self_attention);
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(cross_attention);
+
 }  // namespace wbwam::nn

@@ -306,4 +306,6 @@ class dit_block {
   bool has_cross_ = true;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(dit_block);
+
 }  // namespace wbwam::nn

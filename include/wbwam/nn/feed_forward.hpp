@@ -87,4 +87,6 @@ class feed_forward {
   linear<Scalar> fc2_;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(feed_forward);
+
 }  // namespace wbwam::nn

@@ -87,4 +87,6 @@ class linear {
   parameter<Scalar>* bias_ = nullptr;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(linear);
+
 }  // namespace wbwam::nn

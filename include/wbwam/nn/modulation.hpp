@@ -141,4 +141,6 @@ void gated_residual_backward(cref<Scalar> y,
   }
 }
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(adaln_modulation);
+
 }  // namespace wbwam::nn

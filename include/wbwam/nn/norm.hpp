@@ -141,4 +141,7 @@ class rms_norm {
   parameter<Scalar>* weight_ = nullptr;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(layer_norm);
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(rms_norm);
+
 }  // namespace wbwam::nn

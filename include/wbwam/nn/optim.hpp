@@ -152,4 +152,6 @@ class ema {
   std::vector<matrix<Scalar>> shadow_;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(adamw);
+
 }  // namespace wbwam::nn

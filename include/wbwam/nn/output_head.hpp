@@ -75,4 +75,6 @@ class output_head {
   index_t dim_ = 0;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(output_head);
+
 }  // namespace wbwam::nn

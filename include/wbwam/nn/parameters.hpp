@@ -129,4 +129,6 @@ void init_xavier_uniform(parameter<Scalar>& p, G& g) {
   init_uniform(p, g, std::sqrt(6.0 / (fan_in + fan_out)));
 }
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(parameter_registry);
+
 }  // namespace wbwam::nn

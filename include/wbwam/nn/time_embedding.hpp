@@ -126,4 +126,6 @@ class time_embedder {
   linear<Scalar> l1_, l2_, l3_;
 };
 
+WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(time_embedder);
+
 }  // namespace wbwam::nn
