@@ -37,7 +37,7 @@ TEST(MaskBuilder, G1SourcesMarkTheirBlocksAndTheLayoutPaddingIsAlwaysZero) {
 }
 
 TEST(MaskBuilder, IsGenericOverAnyLayoutAndBackend) {
-  using small = action_layout<8, block<"arm", 2>, block<"gripper", 1>, block<"base", 3>>;
+  using small = named_action_layout<"small", 8, block<"arm", 2>, block<"gripper", 1>, block<"base", 3>>;
   const std::vector<sample_annotation<small>> samples{
       {block_set<small>::of<"gripper", "base">(), false, 2},
       {block_set<small>::all(), true, 0},

@@ -62,6 +62,27 @@ static_assert(!MaskStrategy<no_gradient, EB>);
 // Negative: not a backend.
 static_assert(!MaskStrategy<reference_masking, int>);
 
+// The mask builder takes ActionLayouts only: an unnamed layout or a non-layout type is rejected by
+// the constraint (no instantiation error inside the builder).
+template <class L>
+concept builds_masks = requires(typename EB::view mask, std::span<const sample_annotation<L>> samples) {
+  build_action_mask<L, EB>(mask, samples);
+};
+static_assert(builds_masks<g1_wuji_layout>);
+static_assert(!builds_masks<int>);
+static_assert(!builds_masks<action_layout<8, block<"arm", 7>>>);
+static_assert(!builds_masks<Eigen::Matrix<double, 96, 1>>);
+
+// A layout that is not derived from action_layout works with block_set (it is data only).
+struct hand_written_layout {
+  static constexpr std::string_view name = "hand_written";
+  static constexpr std::size_t dim = 8, semantic_dim = 4, block_count = 2;
+  static constexpr std::array<std::string_view, 2> names{"a", "b"};
+  static constexpr std::array<std::size_t, 2> sizes{3, 1};
+};
+static_assert(builds_masks<hand_written_layout>);
+static_assert(block_set<hand_written_layout>::of<"b">().contains(1) && !block_set<hand_written_layout>::of<"b">().contains(0));
+
 // The G1 source annotations are compile-time data.
 constexpr auto hand_only = g1_annotation(g1_source::video_hand);
 static_assert(hand_only.has_video);

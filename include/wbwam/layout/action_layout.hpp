@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <concepts>
 #include <cstddef>
 #include <string_view>
 #include <type_traits>
@@ -50,6 +51,14 @@ struct action_layout {
 
   static constexpr std::array<std::string_view, block_count> names{Blocks::name.view()...};
   static constexpr std::array<std::size_t, block_count> sizes{Blocks::size...};
+  static_assert(
+      [] {
+        for (std::size_t i = 0; i < block_count; ++i)
+          for (std::size_t j = i + 1; j < block_count; ++j)
+            if (names[i] == names[j]) return false;
+        return true;
+      }(),
+      "the blocks of an action layout must have distinct names");
 
  private:
   template <fixed_string Name>
@@ -118,5 +127,63 @@ struct action_layout {
         static_cast<Eigen::Index>(offset<Name>));
   }
 };
+
+/// An action layout with a name (the name stored with checkpoints and statistics, e.g. "g1_wuji"):
+/// `named_action_layout<"arm7", 32, block<"arm", 7>, block<"gripper", 1>>`. It models ActionLayout.
+template <fixed_string Name, std::size_t Padded, Block... Blocks>
+struct named_action_layout : action_layout<Padded, Blocks...> {
+  static_assert(Name.size() > 0, "an action layout name must not be empty");
+  static constexpr std::string_view name = Name.view();
+};
+
+namespace detail {
+/// Index of the block called `name` in layout L, or L::block_count.
+template <class L>
+constexpr std::size_t layout_block_index(std::string_view name) {
+  for (std::size_t i = 0; i < L::block_count; ++i)
+    if (L::names[i] == name) return i;
+  return L::block_count;
+}
+/// The structural facts every ActionLayout must satisfy (checked in the concept).
+template <class L>
+constexpr bool layout_is_consistent() {
+  if (L::name.empty() || L::block_count == 0 || L::names.size() != L::block_count || L::sizes.size() != L::block_count)
+    return false;
+  std::size_t sum = 0;
+  for (std::size_t i = 0; i < L::block_count; ++i) {
+    if (L::sizes[i] == 0 || L::names[i].empty()) return false;
+    for (std::size_t j = i + 1; j < L::block_count; ++j)
+      if (L::names[i] == L::names[j]) return false;
+    sum += L::sizes[i];
+  }
+  return sum == L::semantic_dim && L::semantic_dim <= L::dim;
+}
+}  // namespace detail
+
+/// What the mask builders, the model configuration (model/layout_config.hpp) and checkpoints take
+/// as the action layout: a name, the padded model width `dim`, the semantic width, and the block
+/// names and sizes in order (blocks are laid end to end from dim 0, then zero padding up to `dim`).
+/// Required, as constant expressions: `L::name` (non-empty std::string_view), `L::dim`,
+/// `L::semantic_dim` (= Σ sizes ≤ dim), `L::block_count`, `L::names` (std::array<std::string_view,
+/// block_count>, distinct, non-empty) and `L::sizes` (std::array<std::size_t, block_count>, > 0).
+/// `named_action_layout` (and so `g1_wuji_layout`) models it; an unnamed `action_layout` does not.
+template <class L>
+concept ActionLayout = requires {
+  { L::name } -> std::convertible_to<std::string_view>;
+  { L::dim } -> std::convertible_to<std::size_t>;
+  { L::semantic_dim } -> std::convertible_to<std::size_t>;
+  { L::block_count } -> std::convertible_to<std::size_t>;
+  requires std::same_as<std::remove_cv_t<decltype(L::names)>, std::array<std::string_view, L::block_count>>;
+  requires std::same_as<std::remove_cv_t<decltype(L::sizes)>, std::array<std::size_t, L::block_count>>;
+  requires detail::layout_is_consistent<L>();
+};
+
+/// First dimension of block `k` of an ActionLayout.
+template <ActionLayout L>
+constexpr std::size_t layout_block_offset(std::size_t k) {
+  std::size_t o = 0;
+  for (std::size_t i = 0; i < k; ++i) o += L::sizes[i];
+  return o;
+}
 
 }  // namespace wbwam

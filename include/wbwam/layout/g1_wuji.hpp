@@ -12,12 +12,16 @@ namespace wbwam {
 ///    (see joint_order.hpp).
 ///  - root: pelvis roll and pitch [rad] and heading rate [rad/s].
 ///  - left_hand / right_hand: Wuji joints in URDF document order = SDK (finger, joint) order.
-using g1_wuji_layout = action_layout<96,
-                                     block<"body", 29>,
-                                     block<"root", 3>,
-                                     block<"left_hand", 20>,
-                                     block<"right_hand", 20>>;
+/// Its name, "g1_wuji", is what checkpoints and statistics store (model/checkpoint.hpp).
+using g1_wuji_layout = named_action_layout<"g1_wuji",
+                                           96,
+                                           block<"body", 29>,
+                                           block<"root", 3>,
+                                           block<"left_hand", 20>,
+                                           block<"right_hand", 20>>;
 
+static_assert(ActionLayout<g1_wuji_layout>);
+static_assert(g1_wuji_layout::name == "g1_wuji");
 static_assert(g1_wuji_layout::semantic_dim == 72);
 static_assert(g1_wuji_layout::dim == 96);
 

@@ -15,15 +15,17 @@
 namespace wbwam {
 
 /// A set of blocks of an action layout, named at compile time: `block_set<L>::of<"body", "root">()`
-/// (an unknown block name is a compile error).
-template <class Layout>
+/// (an unknown block name is a compile error; a type that is not an ActionLayout too).
+template <ActionLayout Layout>
 struct block_set {
   std::array<bool, Layout::block_count> on{};
 
   template <fixed_string... Names>
   static constexpr block_set of() {
+    static_assert(((detail::layout_block_index<Layout>(Names.view()) < Layout::block_count) && ...),
+                  "this action layout has no block with that name");
     block_set s;
-    ((s.on[Layout::template index<Names>] = true), ...);
+    ((s.on[detail::layout_block_index<Layout>(Names.view())] = true), ...);
     return s;
   }
   static constexpr block_set all() {
@@ -38,7 +40,7 @@ struct block_set {
 
 /// What one training sample carries: the blocks its source annotates, whether it has video, and how
 /// many chunk rows lie before its episode's end (rows t ≥ valid_steps are temporal padding).
-template <class Layout>
+template <ActionLayout Layout>
 struct sample_annotation {
   block_set<Layout> blocks = block_set<Layout>::all();
   bool has_video = true;
@@ -51,7 +53,7 @@ struct sample_annotation {
 /// copies the per-sample has_video flags into `has_video` (empty span: skipped). Cold-path friendly
 /// but allocation-free. Errors: mask width ≠ Layout::dim, samples.size() ≠ B, has_video.size() ∉ {0, B},
 /// negative valid_steps.
-template <class Layout, TensorBackend Backend>
+template <ActionLayout Layout, TensorBackend Backend>
 void build_action_mask(typename Backend::view mask,
                        std::span<const sample_annotation<Layout>> samples,
                        std::span<bool> has_video = {}) {

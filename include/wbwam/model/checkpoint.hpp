@@ -10,9 +10,12 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "wbwam/io/safetensors.hpp"
 #include "wbwam/io/stats_json.hpp"
+#include "wbwam/layout/action_layout.hpp"
+#include "wbwam/model/layout_config.hpp"
 #include "wbwam/model/mot.hpp"
 
 namespace wbwam::model {
@@ -21,7 +24,7 @@ namespace wbwam::model {
 namespace checkpoint_keys {
 inline constexpr const char* format = "wbwam.format";                ///< checkpoint_format
 inline constexpr const char* config = "wbwam.mot_config";            ///< JSON object of mot_config
-inline constexpr const char* layout = "wbwam.layout";                ///< action layout name, e.g. "g1_wuji"
+inline constexpr const char* layout = "wbwam.layout";                ///< ActionLayout::name, e.g. "g1_wuji"
 inline constexpr const char* norm_mode = "wbwam.normalizer.mode";    ///< to_string(norm_mode), if stats are stored
 inline constexpr const char* norm_stats = "wbwam.normalizer.stats";  ///< stats_to_json, if stats are stored
 }  // namespace checkpoint_keys
@@ -30,9 +33,27 @@ inline constexpr const char* checkpoint_format = "wbwam-mot-1";
 
 /// What a checkpoint carries besides the weights and the config.
 struct checkpoint_info {
-  std::string layout;                               ///< the action layout the model was trained on
+  std::string layout;                               ///< the action layout the model was trained on (its name)
   std::optional<normalization_stats> action_stats;  ///< the action normalizer's mode and stats
 };
+
+/// The info of a checkpoint of a model trained on `Layout`: the layout name comes from the type
+/// (`Layout::name`), never typed by hand.
+template <ActionLayout Layout>
+checkpoint_info checkpoint_info_for(std::optional<normalization_stats> action_stats = std::nullopt) {
+  return checkpoint_info{std::string(Layout::name), std::move(action_stats)};
+}
+
+/// Throws wbwam::error naming both layouts unless the file's layout name is `Layout::name`; stats
+/// that name a layout must name the same one ("" = unnamed stats, accepted).
+template <ActionLayout Layout>
+void check_layout_matches(const checkpoint_info& file) {
+  WBWAM_CHECK(file.layout == Layout::name, "checkpoint: the model uses action layout '", Layout::name,
+              "', the file was made for layout '", file.layout, "'");
+  if (file.action_stats && !file.action_stats->layout.empty())
+    WBWAM_CHECK(file.action_stats->layout == Layout::name, "checkpoint: the model uses action layout '", Layout::name,
+                "', the file's action stats are for layout '", file.action_stats->layout, "'");
+}
 
 namespace detail {
 
@@ -183,6 +204,55 @@ checkpoint_info load_checkpoint(const std::string& path,
                                 const mot<Scalar>& net,
                                 io::load_options opt = {}) {
   return load_checkpoint(io::safetensors_file::read(path), reg, net, opt);
+}
+
+/// save_checkpoint for a model of `Layout`: the stored layout name is `Layout::name`. Throws
+/// wbwam::error (nothing written) unless net's action and proprio widths are the layout's
+/// (mot_config_for<Layout>) and `action_stats`, if it names a layout, names this one.
+template <ActionLayout Layout, class Scalar>
+void save_checkpoint_for(const std::string& path,
+                         const nn::parameter_registry<Scalar>& reg,
+                         const mot<Scalar>& net,
+                         std::optional<normalization_stats> action_stats = std::nullopt,
+                         io::dtype type = io::dtype::f32) {
+  check_config_for_layout<Layout>(net.config(), "save_checkpoint");
+  const checkpoint_info info = checkpoint_info_for<Layout>(std::move(action_stats));
+  check_layout_matches<Layout>(info);
+  save_checkpoint(path, reg, net, info, type);
+}
+
+/// load_checkpoint for a model of `Layout`: also refuses (before any weight is touched) a file
+/// made for another layout, naming both, and a net whose widths are not the layout's.
+template <ActionLayout Layout, class Scalar>
+checkpoint_info load_checkpoint_for(const io::safetensors_file& file,
+                                    nn::parameter_registry<Scalar>& reg,
+                                    const mot<Scalar>& net,
+                                    io::load_options opt = {}) {
+  check_config_for_layout<Layout>(net.config(), "load_checkpoint");
+  const auto& md = file.metadata();
+  const auto layout = md.find(checkpoint_keys::layout);
+  WBWAM_CHECK(layout != md.end(), "checkpoint: the model uses action layout '", Layout::name, "', the file has no '",
+              checkpoint_keys::layout, "' entry");
+  checkpoint_info named;
+  named.layout = layout->second;
+  check_layout_matches<Layout>(named);
+  // The stats' own layout name is checked before the weights are loaded too.
+  if (md.count(checkpoint_keys::norm_stats) != 0 && md.count(checkpoint_keys::norm_mode) != 0) {
+    stats_expectation expect;
+    expect.mode = parse_norm_mode(md.at(checkpoint_keys::norm_mode));
+    named.action_stats = stats_from_json(md.at(checkpoint_keys::norm_stats), expect);
+    check_layout_matches<Layout>(named);
+  }
+  return load_checkpoint(file, reg, net, opt);
+}
+
+/// File version of the above.
+template <ActionLayout Layout, class Scalar>
+checkpoint_info load_checkpoint_for(const std::string& path,
+                                    nn::parameter_registry<Scalar>& reg,
+                                    const mot<Scalar>& net,
+                                    io::load_options opt = {}) {
+  return load_checkpoint_for<Layout>(io::safetensors_file::read(path), reg, net, opt);
 }
 
 }  // namespace wbwam::model
