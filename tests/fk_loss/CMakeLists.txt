@@ -3,8 +3,10 @@ if(WBWAM_KINEMATICS_TESTS_O0)
   add_compile_options(-O0)  # see the option in the top-level CMakeLists.txt
 endif()
 if(TARGET wbwam::urdf)
-  wbwam_sources_use_data(fk_loss_test.cpp fk_loss_no_alloc_test.cpp fk_loss_cli_test.cpp)
+  wbwam_sources_use_data(fk_loss_test.cpp fk_loss_no_alloc_test.cpp fk_loss_cli_test.cpp fk_loss_links_test.cpp)
   wbwam_add_test(fk_loss_test SOURCES fk_loss_test.cpp LIBS wbwam::urdf)
+  # Non-default link sets (Wuji fingertips, a G1 subset) against an independent loss evaluation.
+  wbwam_add_test(fk_loss_links_test SOURCES fk_loss_links_test.cpp LIBS wbwam::urdf)
   wbwam_add_test(fk_loss_no_alloc_test SOURCES fk_loss_no_alloc_test.cpp LIBS wbwam::urdf wbwam_test_alloc_counter)
   # `wbwam fk-loss`: the CLI's output (compile-time G1) against the library on the runtime model
   # built from the URDF, on a batch with masked, clipped and padded entries.

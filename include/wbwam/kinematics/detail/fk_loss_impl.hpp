@@ -17,17 +17,35 @@
 namespace wbwam {
 namespace detail {
 
-/// FK of the 13 loss links: the unrolled compile-time frame list for generated models (a G1
-/// model without these links does not compile), the run-time selection otherwise.
-template <KinematicModel Model, class Data, class Q>
-inline void fk_loss_forward(const fk_loss_model<Model>& loss, Data& data, const Q& q) {
+/// The link set's links as a compile-time frame selection of a generated model (what frame_set
+/// is for a list of names): `ids` in link order, `bodies` the union of their chains. A generated
+/// model without one of the links does not compile.
+template <class Spec, class Links>
+struct fk_loss_frame_set {
+  using spec = Spec;
+  static constexpr std::size_t size = Links::links.size();
+  static constexpr std::array<int, size> ids = [] {
+    std::array<int, size> f{};
+    for (std::size_t k = 0; k < size; ++k) f[k] = spec_frame_index<Spec>(Links::links[k]);
+    return f;
+  }();
+  static_assert(
+      [] {
+        for (int f : ids)
+          if (f < 0) return false;
+        return true;
+      }(),
+      "fk_loss: every link of the FK-loss link set must be a frame (link name) of the model");
+  static constexpr std::array<bool, Spec::joints.size()> bodies = needed_bodies<Spec>(ids);
+};
+
+/// FK of the loss links: the unrolled compile-time frame list for generated models, the run-time
+/// selection otherwise.
+template <KinematicModel Model, class Links, class Data, class Q>
+inline void fk_loss_forward(const fk_loss_model<Model, Links>& loss, Data& data, const Q& q) {
   if constexpr (CompileTimeKinematicModel<Model>) {
-    using links = frame_set<typename Model::spec, "left_shoulder_roll_link", "left_elbow_link", "left_wrist_yaw_link",
-                            "right_shoulder_roll_link", "right_elbow_link", "right_wrist_yaw_link",
-                            "left_hip_roll_link", "left_knee_link", "left_ankle_roll_link", "right_hip_roll_link",
-                            "right_knee_link", "right_ankle_roll_link", "torso_link">;
-    static_assert(links::size == fk_link_count);
-    forward_kinematics(loss.model(), data, q, links{});
+    check_configuration(loss.model(), q);
+    forward_kinematics_frames(loss.model(), data, q.derived(), fk_loss_frame_set<typename Model::spec, Links>{});
   } else {
     forward_kinematics(loss.model(), data, q, loss.frames());
   }
@@ -39,14 +57,14 @@ inline constexpr double fk_loss_max_angle = 1e5;
 
 /// The exact error of the lane path's input gathering (cold): the same checks, in the same order,
 /// as the scalar path.
-template <KinematicModel Model>
-[[gnu::cold, gnu::noinline]] void fk_loss_lane_input_error(const fk_loss_model<Model>& loss, const fk_loss_data<Model>& data,
+template <KinematicModel Model, class Links>
+[[gnu::cold, gnu::noinline]] void fk_loss_lane_input_error(const fk_loss_model<Model, Links>& loss, const fk_loss_data<Model, Links>& data,
                                                           const fk_loss_batch<double>& batch, index_t b, index_t t,
                                                           double sigma, const double* zero) {
   const normalizer& norm = loss.action_normalizer();
-  const fk_loss_parameters& p = loss.parameters();
+  const auto& p = loss.parameters();
   const index_t T = batch.horizon, D = batch.dim, off = loss.body_offset(), bt = b * T + t, r = norm.stats_row(t);
-  constexpr index_t J = index_t(g1::body_dof);
+  constexpr index_t J = index_t(Links::joints.size());
   for (index_t k = 0; k < J; ++k) {
     if (!data.valid_joint[std::size_t(t * J + k)]) continue;
     const index_t d = off + k;
@@ -56,7 +74,7 @@ template <KinematicModel Model>
     const double q_zero = zero ? zero[k] : p.joint_zero[std::size_t(k)];
     const double qh = (y - sigma * v - norm.offset()(r, d)) / norm.scale()(r, d) + q_zero;
     WBWAM_CHECK(std::abs(qh) <= fk_loss_max_angle, "fk_loss: expected |q_hat| <= 1e5 rad, got ", qh, " at [", b, ", ",
-                t, "] joint '", g1::isaaclab_joint_names[std::size_t(k)], "'");
+                t, "] joint '", Links::joints[std::size_t(k)], "'");
   }
 }
 
@@ -97,29 +115,29 @@ template <class Links, class Model, class Lanes>
 
 /// Pass 2 of one sample on simd lanes: W consecutive chunk steps share one FK evaluation, one
 /// error pass and one reverse pass, all on packets (sqrt and atan2 included).
-template <KinematicModel Model>
-void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& data, const fk_loss_batch<double>& batch,
-                         index_t b, double sigma, const double* zero, const std::array<double, fk_group_count>& c_pos,
-                         const std::array<double, fk_group_count>& c_ori, std::array<double, fk_group_count>& S_pos,
-                         std::array<double, fk_group_count>& S_ori, double* grad_v_hat) {
+template <KinematicModel Model, class Links, std::size_t G>
+void fk_loss_pass2_lanes(const fk_loss_model<Model, Links>& loss, fk_loss_data<Model, Links>& data,
+                         const fk_loss_batch<double>& batch, index_t b, double sigma, const double* zero,
+                         const std::array<double, G>& c_pos, const std::array<double, G>& c_ori,
+                         std::array<double, G>& S_pos, std::array<double, G>& S_ori, double* grad_v_hat) {
   constexpr std::size_t W = fk_loss_lane_width;
   using lane = simd<W>;
-  using links = frame_set<typename Model::spec, "left_shoulder_roll_link", "left_elbow_link", "left_wrist_yaw_link",
-                          "right_shoulder_roll_link", "right_elbow_link", "right_wrist_yaw_link", "left_hip_roll_link",
-                          "left_knee_link", "left_ankle_roll_link", "right_hip_roll_link", "right_knee_link",
-                          "right_ankle_roll_link", "torso_link">;
+  using links = fk_loss_frame_set<typename Model::spec, Links>;
   auto& ln = data.lanes;
   const normalizer& norm = loss.action_normalizer();
-  const fk_loss_parameters& p = loss.parameters();
+  const auto& p = loss.parameters();
   const auto& scale = norm.scale();
   const auto& offset = norm.offset();
   const index_t T = batch.horizon, D = batch.dim, off = loss.body_offset();
-  constexpr index_t J = index_t(g1::body_dof);
-  constexpr index_t L = index_t(fk_link_count);
+  constexpr std::size_t nJ = Links::joints.size();
+  constexpr index_t J = index_t(nJ);
+  constexpr index_t L = index_t(Links::links.size());
+  static_assert(std::size_t(Model::compile_time_nq) == nJ,
+                "fk_loss: the model must have exactly the joints of the FK-loss link set");
   const bool orient = p.orientation_weight > 0;
-  std::array<double, g1::body_dof> q_zero;
+  std::array<double, nJ> q_zero;
   for (index_t k = 0; k < J; ++k) q_zero[std::size_t(k)] = zero ? zero[k] : p.joint_zero[std::size_t(k)];
-  std::array<lane, fk_group_count> sum_pos, sum_ori;
+  std::array<lane, G> sum_pos, sum_ori;
   sum_pos.fill(lane(0.0));
   sum_ori.fill(lane(0.0));
 
@@ -130,7 +148,7 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
       for (index_t l = 0; l < L; ++l) any_link = any_link || data.valid_link[std::size_t((t0 + i) * L + l)];
     if (!any_link) continue;
     // Gather: lane i = step t0 + i (a short tail repeats its last step; its lanes are masked off).
-    alignas(8 * W) double qh_lanes[g1::body_dof][W], qt_lanes[g1::body_dof][W];
+    alignas(8 * W) double qh_lanes[nJ][W], qt_lanes[nJ][W];
     for (std::size_t i = 0; i < W; ++i) {
       const index_t t = t0 + std::min<index_t>(index_t(i), n - 1), bt = b * T + t, r = norm.stats_row(t);
       const bool live = index_t(i) < n;
@@ -140,7 +158,7 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
       const double* sc = &scale(r, off);
       const double* of = &offset(r, off);
       const std::uint8_t* ok = data.valid_joint.data() + t * J;
-      double qh[g1::body_dof], qt[g1::body_dof];
+      double qh[nJ], qt[nJ];
       bool in_range = true;  // false for NaN/inf inputs too: the exact error is found in the cold path
       for (index_t k = 0; k < J; ++k) {
         const bool use = live && ok[k] != 0;
@@ -157,7 +175,7 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
         qt_lanes[j][i] = qt[k];
       }
     }
-    for (std::size_t j = 0; j < g1::body_dof; ++j) {
+    for (std::size_t j = 0; j < nJ; ++j) {
       ln.q_hat(Eigen::Index(j)) = lane::load(qh_lanes[j]);
       ln.q(Eigen::Index(j)) = lane::load(qt_lanes[j]);
     }
@@ -177,7 +195,7 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
       }
       if (!any) continue;
       const lane mask = lane::load(on);
-      const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
+      const std::size_t g = std::size_t(Links::link_groups[std::size_t(l)]);
       const int f = loss.link_frame(std::size_t(l));
       const transform<lane>& X_hat = ln.predicted.X_root_frame[std::size_t(f)];
       const transform<lane>& X = ln.target.X_root_frame[std::size_t(f)];
@@ -223,8 +241,8 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
     }
     if (grad_v_hat == nullptr) continue;
     fk_loss_reverse_lanes<links, typename fk_loss_lanes<Model>::lane_model>(ln);
-    alignas(8 * W) double dq[g1::body_dof][W];
-    for (std::size_t j = 0; j < g1::body_dof; ++j) ln.dq[j].store(dq[j]);
+    alignas(8 * W) double dq[nJ][W];
+    for (std::size_t j = 0; j < nJ; ++j) ln.dq[j].store(dq[j]);
     for (index_t i = 0; i < n; ++i) {
       const index_t t = t0 + i, bt = b * T + t, r = norm.stats_row(t);
       const double* sc = &scale(r, off);
@@ -234,7 +252,7 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
         if (ok[k]) gr[k] = -sigma / sc[k] * dq[std::size_t(loss.model_joint(std::size_t(k)))][std::size_t(i)];
     }
   }
-  for (std::size_t g = 0; g < fk_group_count; ++g)
+  for (std::size_t g = 0; g < G; ++g)
     for (std::size_t i = 0; i < W; ++i) {
       S_pos[g] += sum_pos[g][i];
       S_ori[g] += sum_ori[g][i];
@@ -243,15 +261,16 @@ void fk_loss_pass2_lanes(const fk_loss_model<Model>& loss, fk_loss_data<Model>& 
 
 }  // namespace detail
 
-template <KinematicModel Model>
-fk_loss_model<Model>::fk_loss_model(const Model& model, const normalizer& action_normalizer,
-                                    const fk_loss_parameters& parameters, index_t body_offset)
+template <KinematicModel Model, FkLossLinkSet Links>
+fk_loss_model<Model, Links>::fk_loss_model(const Model& model, const normalizer& action_normalizer,
+                                           const parameters_type& parameters, index_t body_offset)
     : model_(model),
       normalizer_(action_normalizer),
       parameters_(parameters),
       body_offset_(body_offset),
-      frames_(model, std::span<const std::string_view>(fk_loss_links.data(), fk_loss_links.size())) {
-  const fk_loss_parameters& p = parameters_;
+      frames_(model, std::span<const int>()) {  // the links are resolved below, after the joint checks
+  constexpr std::size_t J = joint_count;
+  const parameters_type& p = parameters_;
   WBWAM_CHECK(std::isfinite(p.weight) && p.weight >= 0, "fk_loss weight: expected finite and >= 0, got ", p.weight);
   WBWAM_CHECK(std::isfinite(p.position_scale) && p.position_scale > 0,
               "fk_loss position_scale: expected finite and > 0, got ", p.position_scale);
@@ -259,40 +278,41 @@ fk_loss_model<Model>::fk_loss_model(const Model& model, const normalizer& action
               "fk_loss orientation_weight: expected finite and >= 0, got ", p.orientation_weight);
   WBWAM_CHECK(std::isfinite(p.orientation_scale) && p.orientation_scale > 0,
               "fk_loss orientation_scale: expected finite and > 0, got ", p.orientation_scale);
-  for (std::size_t g = 0; g < fk_group_count; ++g)
+  for (std::size_t g = 0; g < group_count; ++g)
     WBWAM_CHECK(std::isfinite(p.group_weights[g]) && p.group_weights[g] >= 0, "fk_loss group weight '",
-                fk_group_names[g], "': expected finite and >= 0, got ", p.group_weights[g]);
+                Links::group_names[g], "': expected finite and >= 0, got ", p.group_weights[g]);
   WBWAM_CHECK(std::isfinite(p.clip_threshold) && p.clip_threshold > 0,
               "fk_loss clip_threshold: expected finite and > 0, got ", p.clip_threshold);
-  for (std::size_t i = 0; i < g1::body_dof; ++i)
-    WBWAM_CHECK(std::isfinite(p.joint_zero[i]), "fk_loss joint_zero['", g1::isaaclab_joint_names[i],
+  for (std::size_t i = 0; i < J; ++i)
+    WBWAM_CHECK(std::isfinite(p.joint_zero[i]), "fk_loss joint_zero['", Links::joints[i],
                 "']: expected finite, got ", p.joint_zero[i]);
   WBWAM_CHECK(action_normalizer.mode() == norm_mode::q01_q99, "fk_loss: expected a q01/q99 action normalizer, got ",
               to_string(action_normalizer.mode()));
-  WBWAM_CHECK(body_offset >= 0 && action_normalizer.dim() >= body_offset + index_t(g1::body_dof),
-              "fk_loss: expected normalizer stats covering dims [", body_offset, ", ", body_offset + 29, "), got ",
-              action_normalizer.dim(), " dims");
-  WBWAM_CHECK_SIZE(model.nq(), int(g1::body_dof), "fk_loss: model moving-joint count");
-  for (std::size_t i = 0; i < g1::body_dof; ++i) {
+  WBWAM_CHECK(body_offset >= 0 && action_normalizer.dim() >= body_offset + index_t(J),
+              "fk_loss: expected normalizer stats covering dims [", body_offset, ", ", body_offset + index_t(J),
+              "), got ", action_normalizer.dim(), " dims");
+  WBWAM_CHECK_SIZE(model.nq(), int(J), "fk_loss: model moving-joint count (the link set's joints)");
+  for (std::size_t i = 0; i < J; ++i) {
     int found = -1;
     for (int j = 0; j < model.nq(); ++j)
-      if (model.joint_name(j) == g1::isaaclab_joint_names[i]) found = j;
-    WBWAM_CHECK(found >= 0, "fk_loss: expected the model to have joint '", g1::isaaclab_joint_names[i], "', it has not");
+      if (model.joint_name(j) == Links::joints[i]) found = j;
+    WBWAM_CHECK(found >= 0, "fk_loss: expected the model to have joint '", Links::joints[i], "', it has not");
     model_joint_[i] = found;
   }
-  const int pelvis = model.frame_id("pelvis");
-  WBWAM_CHECK(model.frame_body(pelvis) < 0, "fk_loss: expected 'pelvis' to be the model's root link");
-  for (std::size_t l = 0; l < fk_link_count; ++l) {
-    link_frame_[l] = model.frame_id(fk_loss_links[l]);
+  const int root = model.frame_id(Links::root_link);
+  WBWAM_CHECK(model.frame_body(root) < 0, "fk_loss: expected '", Links::root_link, "' to be the model's root link");
+  for (std::size_t l = 0; l < link_count; ++l) {
+    link_frame_[l] = model.frame_id(Links::links[l]);
     chain_mask_[l] = 0;
     for (int b = model.frame_body(link_frame_[l]); b >= 0; b = model.parent(b))
-      for (std::size_t i = 0; i < g1::body_dof; ++i)
-        if (model_joint_[i] == b) chain_mask_[l] |= std::uint32_t(1) << i;
+      for (std::size_t i = 0; i < J; ++i)
+        if (model_joint_[i] == b) chain_mask_[l] |= std::uint64_t(1) << i;
   }
+  frames_ = frame_selection(model, std::span<const int>(link_frame_.data(), link_frame_.size()));
 }
 
-template <KinematicModel Model>
-fk_loss_data<Model>::fk_loss_data(const fk_loss_model<Model>& loss, index_t max_batch_, index_t max_horizon_)
+template <KinematicModel Model, FkLossLinkSet Links>
+fk_loss_data<Model, Links>::fk_loss_data(const fk_loss_model<Model, Links>& loss, index_t max_batch_, index_t max_horizon_)
     : max_batch(max_batch_),
       max_horizon(max_horizon_),
       predicted(loss.model()),
@@ -301,29 +321,30 @@ fk_loss_data<Model>::fk_loss_data(const fk_loss_model<Model>& loss, index_t max_
       q(loss.model().nq()),
       force(std::size_t(loss.model().nq())),
       moment(std::size_t(loss.model().nq())),
-      valid_joint(std::size_t(max_horizon_) * g1::body_dof),
-      valid_link(std::size_t(max_horizon_) * fk_link_count),
+      valid_joint(std::size_t(max_horizon_) * Links::joints.size()),
+      valid_link(std::size_t(max_horizon_) * Links::links.size()),
       lanes(loss.model()) {
   WBWAM_CHECK(max_batch_ > 0 && max_horizon_ > 0, "fk_loss_data: expected a positive batch and horizon, got ",
               max_batch_, " x ", max_horizon_);
 }
 
-template <KinematicModel Model>
-fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
-    const fk_loss_model<Model>& loss, fk_loss_data<Model>& data,
+template <KinematicModel Model, FkLossLinkSet Links>
+fk_loss_result<typename Model::scalar_type, Links::group_names.size()> fk_loss_value_and_gradient(
+    const fk_loss_model<Model, Links>& loss, fk_loss_data<Model, Links>& data,
     const fk_loss_batch<typename Model::scalar_type>& batch, typename Model::scalar_type* grad_v_hat) {
   using Scalar = typename Model::scalar_type;
+  constexpr std::size_t G = Links::group_names.size();
   using std::abs;
   using std::sqrt;
   const Model& model = loss.model();
   const normalizer& norm = loss.action_normalizer();
-  const fk_loss_parameters& p = loss.parameters();
+  const auto& p = loss.parameters();
   const index_t B = batch.batch, T = batch.horizon, D = batch.dim, off = loss.body_offset();
-  constexpr index_t J = index_t(g1::body_dof);
-  constexpr index_t L = index_t(fk_link_count);
+  constexpr index_t J = index_t(Links::joints.size());
+  constexpr index_t L = index_t(Links::links.size());
 
   WBWAM_CHECK(B > 0 && T > 0, "fk_loss batch: expected B > 0 and T > 0, got [", B, ", ", T, "]");
-  WBWAM_CHECK(D >= off + J, "fk_loss batch: expected dim >= ", off + J, " (body dims), got ", D);
+  WBWAM_CHECK(D >= off + J, "fk_loss batch: expected dim >= ", off + J, " (the loss's joint dims), got ", D);
   WBWAM_CHECK(B <= data.max_batch && T <= data.max_horizon, "fk_loss: workspace sized for [", data.max_batch, ", ",
               data.max_horizon, "], got a batch of [", B, ", ", T, "]");
   WBWAM_CHECK(!norm.step_wise() || T <= norm.horizon(), "fk_loss: step-wise stats have horizon ", norm.horizon(),
@@ -344,10 +365,10 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
   const std::span<const int> order = model.eval_order();
   const std::span<const char> evaluated = loss.frames().bodies();
 
-  fk_loss_result<Scalar> result;
-  fk_loss_metrics& m = result.metrics;
+  fk_loss_result<Scalar, G> result;
+  basic_fk_loss_metrics<G>& m = result.metrics;
   Scalar loss_position(0), loss_orientation(0);
-  std::array<double, fk_group_count> valid_total{};
+  std::array<double, G> valid_total{};
 
   for (index_t b = 0; b < B; ++b) {
     const Scalar sigma = batch.sigma[b];
@@ -357,7 +378,7 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
     const Scalar* zero = batch.joint_zero ? batch.joint_zero + b * J : nullptr;
 
     // Pass 1: which joints and links count (masks and target clipping only; no FK needed).
-    std::array<index_t, fk_group_count> count{};
+    std::array<index_t, G> count{};
     index_t clipped = 0, usable = 0;
     for (index_t t = 0; t < T; ++t) {
       const index_t bt = b * T + t, r = norm.stats_row(t);
@@ -367,7 +388,7 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
         bool ok = !step_pad && batch.action_dim_is_pad[bt * D + d] == 0;
         if (ok) {
           const Scalar x = batch.target[bt * J + i];
-          WBWAM_CHECK(is_finite(x), "fk_loss target[", b, ", ", t, ", ", i, "] ('", g1::isaaclab_joint_names[std::size_t(i)],
+          WBWAM_CHECK(is_finite(x), "fk_loss target[", b, ", ", t, ", ", i, "] ('", Links::joints[std::size_t(i)],
                       "'): expected finite, got ", value_of(x));
           ++usable;
           if (abs(value_of(x) * scale(r, d) + offset(r, d)) > thr) {
@@ -377,21 +398,21 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
         }
         data.valid_joint[std::size_t(t * J + i)] = ok;
       }
-      std::uint32_t excluded = 0;  // bit i: IsaacLab joint i is invalid or clipped at this step
+      std::uint64_t excluded = 0;  // bit i: joint i is invalid or clipped at this step
       for (index_t i = 0; i < J; ++i)
-        if (!data.valid_joint[std::size_t(t * J + i)]) excluded |= std::uint32_t(1) << i;
+        if (!data.valid_joint[std::size_t(t * J + i)]) excluded |= std::uint64_t(1) << i;
       for (index_t l = 0; l < L; ++l) {
         const bool ok = (loss.chain_mask(std::size_t(l)) & excluded) == 0;
         data.valid_link[std::size_t(t * L + l)] = ok;
-        if (ok) ++count[std::size_t(fk_loss_link_groups[std::size_t(l)])];
+        if (ok) ++count[std::size_t(Links::link_groups[std::size_t(l)])];
       }
     }
     if (zero != nullptr)
       for (index_t i = 0; i < J; ++i)
         WBWAM_CHECK(is_finite(zero[i]), "fk_loss joint_zero[", b, ", ", i, "]: expected finite, got ", value_of(zero[i]));
 
-    std::array<Scalar, fk_group_count> c_pos, c_ori, S_pos, S_ori;
-    for (std::size_t g = 0; g < fk_group_count; ++g) {
+    std::array<Scalar, G> c_pos, c_ori, S_pos, S_ori;
+    for (std::size_t g = 0; g < G; ++g) {
       const double n = double(count[g] > 0 ? count[g] : 1);
       c_pos[g] = Scalar(p.weight * p.group_weights[g] * inv_ps2 / (double(B) * n)) * w_tau;
       c_ori[g] = Scalar(p.weight * p.orientation_weight * p.group_weights[g] * inv_os2 / (double(B) * n)) * w_tau;
@@ -423,7 +444,7 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
           const Scalar x0_hat = y - sigma * v;
           data.q_hat(j) = (x0_hat - Scalar(offset(r, d))) / Scalar(scale(r, d)) + q_zero;
           WBWAM_CHECK(abs(value_of(data.q_hat(j))) <= detail::fk_loss_max_angle, "fk_loss: expected |q_hat| <= 1e5 rad, got ",
-                      value_of(data.q_hat(j)), " at [", b, ", ", t, "] joint '", g1::isaaclab_joint_names[std::size_t(i)], "'");
+                      value_of(data.q_hat(j)), " at [", b, ", ", t, "] joint '", Links::joints[std::size_t(i)], "'");
           data.q(j) = batch.target[bt * J + i] + q_zero;
         }
         detail::fk_loss_forward(loss, data.predicted, data.q_hat);
@@ -435,7 +456,7 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
           }
         for (index_t l = 0; l < L; ++l) {
           if (!data.valid_link[std::size_t(t * L + l)]) continue;
-          const std::size_t g = std::size_t(fk_loss_link_groups[std::size_t(l)]);
+          const std::size_t g = std::size_t(Links::link_groups[std::size_t(l)]);
           const int f = loss.link_frame(std::size_t(l));
           const transform<Scalar>& X_hat = data.predicted.X_root_frame[std::size_t(f)];
           const transform<Scalar>& X = data.target.X_root_frame[std::size_t(f)];
@@ -482,7 +503,7 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
 
     // Per-sample terms and metrics (reference: count.clamp_min(1), RMSE averaged over samples).
     Scalar P(0), O(0);
-    for (std::size_t g = 0; g < fk_group_count; ++g) {
+    for (std::size_t g = 0; g < G; ++g) {
       const double n = double(count[g] > 0 ? count[g] : 1);
       const Scalar mean_pos = S_pos[g] / Scalar(n), mean_ori = S_ori[g] / Scalar(n);
       P += Scalar(p.group_weights[g] * inv_ps2) * mean_pos;
@@ -495,9 +516,9 @@ fk_loss_result<typename Model::scalar_type> fk_loss_value_and_gradient(
     loss_orientation += w_tau * O / Scalar(double(B));
     m.clipped_joint_ratio += double(clipped) / double(usable > 0 ? usable : 1) / double(B);
   }
-  for (std::size_t g = 0; g < fk_group_count; ++g) {
+  for (std::size_t g = 0; g < G; ++g) {
     std::size_t links = 0;
-    for (fk_group lg : fk_loss_link_groups) links += std::size_t(lg) == g;
+    for (std::size_t lg : Links::link_groups) links += lg == g;
     m.valid_ratio[g] = valid_total[g] / (double(B) * double(T) * double(links));
   }
   if (!orient) {
