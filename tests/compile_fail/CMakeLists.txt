@@ -2,3 +2,4 @@ wbwam_add_compile_fail_test(compile_fail_unknown_block unknown_block.cpp "this a
 wbwam_add_compile_fail_test(compile_fail_unknown_mask_block unknown_mask_block.cpp "this action layout has no block with that name")
 wbwam_add_compile_fail_test(compile_fail_duplicate_block duplicate_block.cpp "the blocks of an action layout must have distinct names")
 wbwam_add_compile_fail_test(compile_fail_not_a_layout_mask not_a_layout_mask.cpp "ActionLayout")
+wbwam_add_compile_fail_test(compile_fail_fk_loss_unknown_link fk_loss_unknown_link.cpp "every link of the FK-loss link set must be a frame")
