@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Structural parameter transfer (WB-WAM / Fast-WAM `preprocess_action_dit_backbone.py`): the action
-// expert's backbone is initialised from the video expert by per-dimension linear interpolation with
-// aligned corners, scaled by α = sqrt(D_v / D_a) when the last dimension shrinks. Needs wbwam::json.
+// Structural parameter transfer (WB-WAM `training/scripts/preprocess_action_dit_backbone.py`, `main`):
+// the action expert's backbone is initialised from the video expert by per-dimension linear
+// interpolation with aligned corners; a tensor with two or more dimensions whose last dimension was
+// resized (n → m) is then multiplied by α = sqrt(n / m) (= sqrt(D_v / D_a) for a [·, D] weight).
+// 1-D tensors (biases, norm weights/biases, the time projection's bias) are interpolated, never
+// scaled. Needs wbwam::json.
 #pragma once
 
 #include <cmath>
@@ -64,19 +67,28 @@ struct transfer_options {
   /// The action-expert name stems that form the backbone (everything else — the action input and
   /// output projections, the proprio encoder — keeps its initialisation).
   std::vector<std::string> backbone = {"blocks.", "time_embedding.", "time_projection.", "text_embedding."};
+  /// Multiply resized >= 2-D tensors by α (the reference's `--apply-alpha-scaling`, default true).
+  bool alpha_scaling = true;
 };
+
+/// The reference's scale factor of one resized tensor `from` → `to` (same rank):
+/// α = sqrt(from.back() / to.back()) when the tensor has two or more dimensions and its last
+/// dimension changed, else 1 (1-D tensors and tensors resized only along leading dimensions).
+inline double transfer_alpha(const std::vector<index_t>& from, const std::vector<index_t>& to) {
+  if (from.size() < 2 || to.size() != from.size() || from.back() == to.back()) return 1.0;
+  return std::sqrt(static_cast<double>(from.back()) / static_cast<double>(to.back()));
+}
 
 /// Initialise a MoT registry from a video-expert checkpoint:
 ///  - "video.<x>" ← source "<prefix><x>" when the file has it (shapes must agree);
-///  - every backbone "action.<x>" ← interpolate_aligned_corners(source "<prefix><x>") · (α if the
-///    last dimension shrinks), α = alpha (pass sqrt(D_v / D_a)); a missing source is an error.
+///  - every backbone "action.<x>" ← interpolate_aligned_corners(source "<prefix><x>"), times
+///    transfer_alpha(source shape, target shape) when `opt.alpha_scaling` and the shapes differ;
+///    a missing source is an error.
 /// Returns the names written. Nothing is written if any check fails.
 template <class Scalar>
 std::vector<std::string> transfer_video_to_action(const io::safetensors_file& src,
                                                   nn::parameter_registry<Scalar>& reg,
-                                                  double alpha,
                                                   const transfer_options& opt = {}) {
-  WBWAM_CHECK(std::isfinite(alpha) && alpha > 0, "transfer_video_to_action: expected alpha > 0, got ", alpha);
   std::vector<std::pair<nn::parameter<Scalar>*, nn::matrix<Scalar>>> staged;
   for (auto& p : reg) {
     const bool is_video = p.name.rfind("video.", 0) == 0, is_action = p.name.rfind("action.", 0) == 0;
@@ -96,9 +108,9 @@ std::vector<std::string> transfer_video_to_action(const io::safetensors_file& sr
     std::vector<double> values(static_cast<std::size_t>(t.numel()));
     src.copy_values(t, values.data());
     double scale = 1.0;
-    if (is_action) {
+    if (is_action && from != p.shape) {
       values = interpolate_aligned_corners(values, from, p.shape);
-      if (!p.shape.empty() && p.shape.back() < from.back()) scale = alpha;
+      if (opt.alpha_scaling) scale = transfer_alpha(from, p.shape);
     }
     nn::matrix<Scalar> m(p.value.rows(), p.value.cols());
     for (index_t i = 0; i < m.size(); ++i)
@@ -114,9 +126,10 @@ std::vector<std::string> transfer_video_to_action(const io::safetensors_file& sr
 }
 
 /// safetensors in, safetensors out: build the MoT of `cfg`, initialise it with `g`
-/// (mot::init_default), transfer from the video-expert checkpoint at `in_path` with
-/// α = sqrt(D_v / D_a), and write all parameters (F32) to `out_path` with the input's metadata plus
-/// "wbwam.init" = "structural transfer, alpha=<α>".
+/// (mot::init_default), transfer from the video-expert checkpoint at `in_path`, and write all
+/// parameters (F32) to `out_path` with the input's metadata plus "wbwam.init" =
+/// "structural transfer, alpha=sqrt(n_src/n_dst) on resized last dims of >= 2-D tensors" (or
+/// "..., no alpha scaling").
 template <std::uniform_random_bit_generator G>
 void transfer_checkpoint(const std::string& in_path,
                          const std::string& out_path,
@@ -127,10 +140,11 @@ void transfer_checkpoint(const std::string& in_path,
   nn::parameter_registry<float> reg;
   const mot<float> net(reg, cfg);
   net.init_default(g);
-  const double alpha = std::sqrt(static_cast<double>(cfg.video_dim) / static_cast<double>(cfg.action_dim));
-  (void)transfer_video_to_action(src, reg, alpha, opt);
+  (void)transfer_video_to_action(src, reg, opt);
   auto meta = src.metadata();
-  meta["wbwam.init"] = ::wbwam::detail::concat("structural transfer, alpha=", alpha);
+  meta["wbwam.init"] = opt.alpha_scaling
+                           ? "structural transfer, alpha=sqrt(n_src/n_dst) on resized last dims of >= 2-D tensors"
+                           : "structural transfer, no alpha scaling";
   io::save_safetensors(out_path, reg, meta);
 }
 
