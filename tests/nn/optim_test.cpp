@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// AdamW, the warmup + cosine schedule, gradient clipping, EMA, and an end-to-end overfit.
+// AdamW, the warmup + cosine schedules (HuggingFace shape and the WB-WAM reference trainer's),
+// gradient clipping, EMA, the reference trainer preset, and an end-to-end overfit.
 #include "wbwam/nn/optim.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
+#include <vector>
 
 #include "gradcheck.hpp"
 #include "wbwam/nn/feed_forward.hpp"
@@ -62,6 +65,123 @@ TEST(Schedule, WarmupCosineValues) {
   EXPECT_THROW(bad(0), wbwam::error);
 }
 
+// PyTorch's chainable (recursive) LinearLR → CosineAnnealingLR in a SequentialLR with milestone W, as
+// the reference trainer builds it (`trainer.py` `_build_scheduler`), stepped once per optimiser step:
+// an implementation independent of the closed form in lr_schedule.hpp. Returns lr(k), k = 0 … K−1.
+std::vector<double> torch_sequential_lr(double base, long warmup, long total) {
+  const double start = 1.0 / static_cast<double>(warmup), end = 1.0, eta_min = 0.01 * base;
+  const double t_max = static_cast<double>(total - warmup);
+  std::vector<double> lrs;
+  double lr = base * start;  // LinearLR's initial step: base · start_factor
+  for (long k = 0; k < total; ++k) {
+    if (k > 0) {
+      if (k < warmup) {  // LinearLR.get_lr at last_epoch = k
+        lr *= 1.0 + (end - start) / (static_cast<double>(warmup) * start + static_cast<double>(k - 1) * (end - start));
+      } else if (k == warmup) {  // SequentialLR: cosine.step(0) → the closed form at epoch 0 = base
+        lr = base;
+      } else {  // CosineAnnealingLR.get_lr at last_epoch = e
+        const double e = static_cast<double>(k - warmup), pi = std::numbers::pi;
+        lr = (1 + std::cos(pi * e / t_max)) / (1 + std::cos(pi * (e - 1) / t_max)) * (lr - eta_min) + eta_min;
+      }
+    }
+    lrs.push_back(lr);
+  }
+  return lrs;
+}
+
+TEST(Schedule, ReferenceWarmupStartsFromLrOverWThenCosineToOnePercent) {
+  // K = 200 steps: W = int(0.05·200) = 10, warm-up lr·(1/10 + 0.9·k/10), then cosine over 190 steps.
+  EXPECT_EQ(reference_warmup_steps(200), 10);
+  EXPECT_EQ(reference_warmup_steps(19), 0);  // int(0.95) = 0: no warm-up
+  EXPECT_EQ(reference_warmup_steps(20), 1);
+  EXPECT_EQ(reference_warmup_steps(1), 0);
+  EXPECT_EQ(reference_warmup_steps(1001), 50);  // int(50.05)
+  EXPECT_THROW(reference_warmup_steps(0), wbwam::error);
+  const warmup_cosine_schedule s = reference_warmup_cosine(1e-4, 200);
+  EXPECT_EQ(s.warmup_steps, 10);
+  EXPECT_EQ(s.total_steps, 200);
+  EXPECT_DOUBLE_EQ(s.min_lr, 1e-6);
+  EXPECT_NEAR(s(0), 1e-5, 1e-20);     // lr / W, not 0
+  EXPECT_NEAR(s(5), 5.5e-5, 1e-19);   // 1e-4·(0.1 + 0.9·0.5)
+  EXPECT_NEAR(s(9), 9.1e-5, 1e-19);   // 1e-4·(0.1 + 0.9·0.9)
+  EXPECT_NEAR(s(10), 1e-4, 1e-19);    // the cosine starts at k = W with the peak
+  EXPECT_NEAR(s(105), 1e-6 + 0.5 * 99e-6, 1e-19);  // (105 − 10)/190 = ½: cos(π/2) = 0
+  EXPECT_NEAR(s(57), 1e-6 + 0.5 * 99e-6 * (1 + std::cos(std::numbers::pi * 47.0 / 190.0)), 1e-19);
+  EXPECT_NEAR(s(200), 1e-6, 1e-20);   // floor 0.01·lr
+  // Every step against PyTorch's recursive scheduler formulas.
+  const std::vector<double> torch = torch_sequential_lr(1e-4, 10, 200);
+  for (long k = 0; k < 200; ++k) EXPECT_NEAR(s(k), torch[static_cast<std::size_t>(k)], 1e-17) << "step " << k;
+  const std::vector<double> torch_long = torch_sequential_lr(3e-4, 500, 10000);
+  const warmup_cosine_schedule l = reference_warmup_cosine(3e-4, 10000);
+  for (long k = 0; k < 10000; k += 37) EXPECT_NEAR(l(k), torch_long[static_cast<std::size_t>(k)], 1e-15) << k;
+  // Without a warm-up the cosine starts at k = 0.
+  const warmup_cosine_schedule n = reference_warmup_cosine(1e-4, 10);
+  EXPECT_NEAR(n(0), 1e-4, 1e-20);
+  EXPECT_NEAR(n(5), 1e-6 + 0.5 * 99e-6, 1e-19);
+  EXPECT_THROW(reference_warmup_cosine(0.0, 10), wbwam::error);
+  warmup_cosine_schedule bad = s;
+  bad.warmup_start_factor = 1.5;
+  EXPECT_THROW(bad(0), wbwam::error);
+}
+
+TEST(Preset, ReferenceTrainer) {
+  const trainer_preset p = reference_trainer_preset(2000);
+  EXPECT_EQ(p.optimizer.beta1, 0.9);
+  EXPECT_EQ(p.optimizer.beta2, 0.95);
+  EXPECT_EQ(p.optimizer.eps, 1e-8);
+  EXPECT_EQ(p.optimizer.weight_decay, 1e-2);
+  EXPECT_TRUE(p.optimizer.decay_only_matrices);
+  EXPECT_EQ(p.max_grad_norm, 1.0);
+  EXPECT_EQ(p.ema_decay, 0.0);  // no EMA in the reference
+  EXPECT_EQ(p.schedule.peak_lr, 1e-4);
+  EXPECT_EQ(p.schedule.warmup_steps, 100);
+  EXPECT_NEAR(p.schedule(0), 1e-6, 1e-21);  // 1e-4 / 100
+  EXPECT_NEAR(p.schedule(2000), 1e-6, 1e-21);
+
+  // One AdamW step of the preset by hand: a [1, 2] weight is decayed, a [2] bias is not.
+  parameter_registry<double> reg;
+  auto& w = reg.add("w", {1, 2});
+  auto& b = reg.add("b", {2});
+  auto& f = reg.add("f", {2, 1});
+  w.value << 2.0, -1.0;
+  b.value << 2.0, -1.0;
+  f.value << 2.0, -1.0;
+  w.grad << 0.5, -0.25;
+  b.grad << 0.5, -0.25;
+  f.grad << 0.5, -0.25;
+  adamw<double> opt(reg, p.optimizer);
+  EXPECT_TRUE(opt.decays("w"));
+  EXPECT_FALSE(opt.decays("b"));
+  opt.set_frozen("f", true);
+  const double lr = p.schedule(0), eps = 1e-8;
+  opt.step(reg, lr);
+  // Step 1: m̂ = g, v̂ = g² (for any β), so the Adam step is lr·g/(|g| + ε).
+  EXPECT_NEAR(w.value(0, 0), 2.0 * (1 - lr * 1e-2) - lr * 0.5 / (0.5 + eps), 1e-16);
+  EXPECT_NEAR(w.value(0, 1), -1.0 * (1 - lr * 1e-2) + lr * 0.25 / (0.25 + eps), 1e-16);
+  EXPECT_NEAR(b.value(0, 0), 2.0 - lr * 0.5 / (0.5 + eps), 1e-16);
+  EXPECT_NEAR(b.value(0, 1), -1.0 + lr * 0.25 / (0.25 + eps), 1e-16);
+  EXPECT_EQ(f.value(0, 0), 2.0);  // frozen: untouched, moments untouched
+  EXPECT_EQ(f.value(1, 0), -1.0);
+  EXPECT_EQ(opt.first_moment(2).cwiseAbs().maxCoeff(), 0.0);
+  // Step 2 checks β₂ = 0.95: v = 0.95·0.05g₁² + 0.05g₂², bias corrections 1 − 0.81, 1 − 0.9025.
+  const double before = b.value(0, 0);
+  b.grad << 1.0, 0.0;
+  opt.step(reg, lr);
+  const double m2 = 0.9 * 0.05 + 0.1 * 1.0, v2 = 0.95 * 0.05 * 0.25 + 0.05 * 1.0;
+  EXPECT_NEAR(b.value(0, 0), before - lr * (m2 / 0.19) / (std::sqrt(v2 / 0.0975) + eps), 1e-17);
+  // A decay flag can be overridden by name; the bias is now decayed too.
+  opt.set_decay("b", true);
+  EXPECT_TRUE(opt.decays("b"));
+  b.grad.setZero();
+  const double b1 = b.value(0, 1), m_b1 = opt.first_moment(1)(0, 1), v_b1 = opt.second_moment(1)(0, 1);
+  opt.step(reg, lr);
+  const double m3 = 0.9 * m_b1, v3 = 0.95 * v_b1;
+  const double bc1 = 1 - std::pow(0.9, 3), bc2 = 1 - std::pow(0.95, 3);
+  EXPECT_NEAR(b.value(0, 1), b1 * (1 - lr * 1e-2) - lr * (m3 / bc1) / (std::sqrt(v3 / bc2) + eps), 1e-17);
+  EXPECT_THROW(opt.set_decay("nope", true), wbwam::error);
+  EXPECT_THROW((void)opt.frozen("nope"), wbwam::error);
+}
+
 TEST(GradClip, GlobalNorm) {
   parameter_registry<double> reg;
   auto& a = reg.add("a", {1});
@@ -75,6 +195,13 @@ TEST(GradClip, GlobalNorm) {
   EXPECT_NEAR(a.grad(0, 0), 3.0 * c, 1e-15);
   EXPECT_NEAR(b.grad(1, 0), 4.0 * c, 1e-15);
   EXPECT_NEAR(grad_global_norm(reg), 5.0 * c, 1e-15);
+  // PyTorch's rule: scale whenever c = max/(‖g‖ + 1e-6) < 1, also for ‖g‖ a hair below max_norm.
+  a.grad << 3.0;
+  b.grad << 0.0, 4.0;
+  const double max_norm = 5.0 + 5e-7;  // ‖g‖ = 5 < max, but 5 + 1e-6 > max: c = (5 + 5e-7)/(5 + 1e-6)
+  EXPECT_DOUBLE_EQ(clip_grad_norm(reg, max_norm), 5.0);
+  EXPECT_NEAR(a.grad(0, 0), 3.0 * max_norm / (5.0 + 1e-6), 1e-15);
+  EXPECT_LT(a.grad(0, 0), 3.0);
   b.grad(0, 0) = std::numeric_limits<double>::infinity();
   EXPECT_THROW(clip_grad_norm(reg, 1.0), wbwam::error);
 }

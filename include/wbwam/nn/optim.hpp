@@ -1,39 +1,17 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Optimisation: AdamW with decoupled weight decay, warmup + cosine learning rate, gradient
-// clipping by global norm, and an exponential moving average of the parameters.
+// Optimisation: AdamW with decoupled weight decay, warmup + cosine learning rate (lr_schedule.hpp),
+// gradient clipping by global norm, an exponential moving average of the parameters, and the WB-WAM
+// reference trainer's preset of all of them (`reference_trainer_preset`).
 #pragma once
 
 #include <cmath>
-#include <numbers>
+#include <string>
 #include <vector>
 
+#include "wbwam/nn/lr_schedule.hpp"
 #include "wbwam/nn/parameters.hpp"
 
 namespace wbwam::nn {
-
-/// Linear warmup then cosine decay (the HuggingFace `get_cosine_schedule_with_warmup` shape, with
-/// a floor): for step k (0-based, the number of optimiser steps already taken)
-///   k < W:  lr = peak · k / W
-///   k ≥ W:  lr = min + ½(peak − min)(1 + cos(π·p)),  p = min(1, (k − W)/(K − W))
-/// so lr(W) = peak and lr(k ≥ K) = min. Requires 0 ≤ W ≤ K (W = K: peak after warmup).
-struct warmup_cosine_schedule {
-  double peak_lr = 1e-4;
-  double min_lr = 0.0;
-  long warmup_steps = 0;
-  long total_steps = 1;
-
-  double operator()(long step) const {
-    WBWAM_CHECK(step >= 0, "warmup_cosine_schedule: expected a step >= 0, got ", step);
-    WBWAM_CHECK(warmup_steps >= 0 && total_steps >= warmup_steps && peak_lr >= min_lr && min_lr >= 0,
-                "warmup_cosine_schedule: expected 0 <= warmup <= total and 0 <= min_lr <= peak_lr, got warmup ",
-                warmup_steps, ", total ", total_steps, ", min_lr ", min_lr, ", peak_lr ", peak_lr);
-    if (step < warmup_steps) return peak_lr * static_cast<double>(step) / static_cast<double>(warmup_steps);
-    if (total_steps == warmup_steps) return peak_lr;
-    const double p =
-        std::min(1.0, static_cast<double>(step - warmup_steps) / static_cast<double>(total_steps - warmup_steps));
-    return min_lr + 0.5 * (peak_lr - min_lr) * (1.0 + std::cos(std::numbers::pi * p));
-  }
-};
 
 /// AdamW hyper-parameters (Loshchilov & Hutter 2019). Defaults: PyTorch's, with WB-WAM's 1e-2 decay.
 struct adamw_config {
@@ -41,7 +19,8 @@ struct adamw_config {
   double beta2 = 0.999;
   double eps = 1e-8;
   double weight_decay = 1e-2;
-  /// Decay only parameters with ndim >= 2 (WB-WAM: none on biases, norm weights, other 1-D tensors).
+  /// The default of every parameter's decay flag: decay only parameters with ndim >= 2 (WB-WAM: none
+  /// on biases, norm weights, other 1-D tensors). Change single flags with adamw::set_decay.
   bool decay_only_matrices = true;
 };
 
@@ -50,6 +29,9 @@ struct adamw_config {
 ///   θ ← θ − lr·λ·θ                     (decoupled decay, only where it applies)
 ///   m ← β₁m + (1 − β₁)g,  v ← β₂v + (1 − β₂)g²
 ///   θ ← θ − lr · (m / (1 − β₁ᵗ)) / (sqrt(v / (1 − β₂ᵗ)) + ε)
+/// Each parameter has a decay flag (default: ndim >= 2 when `decay_only_matrices`, else true) and a
+/// frozen flag (default false): a frozen parameter is not touched at all — no decay, no moment update —
+/// like a PyTorch parameter left out of the optimiser's groups.
 /// The moments are allocated at construction (one per registry entry); `step` never allocates.
 template <class Scalar>
 class adamw {
@@ -62,8 +44,21 @@ class adamw {
     for (const auto& p : reg) {
       m_.push_back(matrix<Scalar>::Zero(p.value.rows(), p.value.cols()));
       v_.push_back(matrix<Scalar>::Zero(p.value.rows(), p.value.cols()));
+      names_.push_back(p.name);
+      decay_.push_back(!cfg.decay_only_matrices || p.ndim() >= 2 ? 1 : 0);
+      frozen_.push_back(0);
     }
   }
+
+  /// Whether parameter i (registry order) / `name` gets weight decay.
+  bool decays(std::size_t i) const { return decay_.at(i) != 0; }
+  bool decays(const std::string& name) const { return decays(index_of(name)); }
+  /// Override the rank-derived decay flag of `name` (e.g. no decay for an idle expert).
+  void set_decay(const std::string& name, bool decay) { decay_[index_of(name)] = decay ? 1 : 0; }
+  /// Whether parameter i / `name` is frozen (skipped entirely by `step`).
+  bool frozen(std::size_t i) const { return frozen_.at(i) != 0; }
+  bool frozen(const std::string& name) const { return frozen(index_of(name)); }
+  void set_frozen(const std::string& name, bool frozen) { frozen_[index_of(name)] = frozen ? 1 : 0; }
 
   long steps() const { return t_; }
   const adamw_config& config() const { return cfg_; }
@@ -86,7 +81,8 @@ class adamw {
       auto& p = reg[i];
       WBWAM_CHECK(p.value.rows() == m_[i].rows() && p.value.cols() == m_[i].cols(), "adamw::step: parameter '", p.name,
                   "' changed shape");
-      const bool decay = cfg_.weight_decay > 0 && (!cfg_.decay_only_matrices || p.ndim() >= 2);
+      if (frozen_[i]) continue;
+      const bool decay = cfg_.weight_decay > 0 && decay_[i] != 0;
       const auto keep = static_cast<Scalar>(decay ? 1.0 - lr * cfg_.weight_decay : 1.0);
       m_[i] = b1 * m_[i] + (Scalar(1) - b1) * p.grad;
       v_[i] = b2 * v_[i] + (Scalar(1) - b2) * p.grad.cwiseAbs2();
@@ -96,8 +92,16 @@ class adamw {
   }
 
  private:
+  std::size_t index_of(const std::string& name) const {
+    for (std::size_t i = 0; i < names_.size(); ++i)
+      if (names_[i] == name) return i;
+    ::wbwam::detail::raise(::wbwam::detail::concat("adamw: unknown parameter name '", name, "' (", names_.size(),
+                                                 " parameters registered)"));
+  }
   adamw_config cfg_;
   std::vector<matrix<Scalar>> m_, v_;
+  std::vector<std::string> names_;
+  std::vector<unsigned char> decay_, frozen_;
   long t_ = 0;
 };
 
@@ -109,17 +113,20 @@ double grad_global_norm(const parameter_registry<Scalar>& reg) {
   return std::sqrt(sq);
 }
 
-/// Clip gradients by global norm (PyTorch clip_grad_norm_): if ‖g‖ > max_norm, g ← g · max_norm/(‖g‖ + 1e-6).
-/// Returns ‖g‖ before clipping. A non-finite norm (NaN/inf gradients) throws wbwam::error.
+/// Clip gradients by global norm, exactly PyTorch's clip_grad_norm_ (the reference trainer's
+/// `accelerator.clip_grad_norm_(params, max_grad_norm)`): with c = max_norm/(‖g‖ + 1e-6), every
+/// gradient is multiplied by c when c < 1 (so also when ‖g‖ is within 1e-6 below max_norm), else
+/// left alone. Returns ‖g‖ before clipping. A non-finite norm (NaN/inf gradients) throws wbwam::error.
 template <class Scalar>
 double clip_grad_norm(parameter_registry<Scalar>& reg, double max_norm) {
   WBWAM_CHECK(max_norm > 0, "clip_grad_norm: expected max_norm > 0, got ", max_norm);
   const double norm = grad_global_norm(reg);
   WBWAM_CHECK(std::isfinite(norm), "clip_grad_norm: the global gradient norm is ", norm,
               " (expected finite: a gradient holds NaN or inf)");
-  if (norm > max_norm) {
-    const auto c = static_cast<Scalar>(max_norm / (norm + 1e-6));
-    for (auto& p : reg) p.grad *= c;
+  const double c = max_norm / (norm + 1e-6);
+  if (c < 1.0) {
+    const auto cs = static_cast<Scalar>(c);
+    for (auto& p : reg) p.grad *= cs;
   }
   return norm;
 }
@@ -151,5 +158,34 @@ class ema {
   double decay_;
   std::vector<matrix<Scalar>> shadow_;
 };
+
+/// Everything the WB-WAM reference trainer fixes about optimisation, as one value
+/// (`training/src/wbwam/trainer.py`: `torch.optim.AdamW(param_groups, betas=(0.9, 0.95))`,
+/// `_build_scheduler`, `accelerator.clip_grad_norm_(…, max_grad_norm)`; `midtrain.yaml` /
+/// `posttrain.yaml`: learning_rate 1e-4, weight_decay 1e-2, max_grad_norm 1.0; no EMA).
+/// Use: `adamw<S> opt(reg, p.optimizer)`, each step `clip_grad_norm(reg, p.max_grad_norm)` then
+/// `opt.step(reg, p.schedule(k))`; keep an `ema` only if `p.ema_decay > 0`.
+struct trainer_preset {
+  adamw_config optimizer;           ///< β = (0.9, 0.95), ε = 1e-8, λ = 1e-2 on ≥ 2-D parameters only
+  warmup_cosine_schedule schedule;  ///< warm-up from lr/W over 5 % of the steps, cosine to 0.01·lr
+  double max_grad_norm = 1.0;       ///< global-norm clipping threshold
+  double ema_decay = 0.0;           ///< 0: no EMA (the reference keeps none)
+};
+
+/// The reference trainer's preset for `total_steps` optimiser steps at peak learning rate `lr`
+/// (default 1e-4): adamw_config{0.9, 0.95, 1e-8, 1e-2, decay_only_matrices = true},
+/// reference_warmup_cosine(lr, total_steps), max_grad_norm 1.0, ema_decay 0 (off).
+inline trainer_preset reference_trainer_preset(long total_steps, double lr = 1e-4) {
+  trainer_preset p;
+  p.optimizer.beta1 = 0.9;
+  p.optimizer.beta2 = 0.95;
+  p.optimizer.eps = 1e-8;
+  p.optimizer.weight_decay = 1e-2;
+  p.optimizer.decay_only_matrices = true;
+  p.schedule = reference_warmup_cosine(lr, total_steps);
+  p.max_grad_norm = 1.0;
+  p.ema_decay = 0.0;
+  return p;
+}
 
 }  // namespace wbwam::nn
