@@ -111,6 +111,48 @@ TEST(Sdpa, HiddenKeysDoNotInfluenceQueriesTheyAreHiddenFrom) {
   EXPECT_GT((a.bottomRows(3) - b.bottomRows(3)).cwiseAbs().maxCoeff(), 1e-3);
 }
 
+TEST(Rope, ThreeDSplitIsTheReferencesWhereverItRuns) {
+  // Reference (`wan_video_dit.py` precompute_freqs_cis_3d): f = d − 2⌊d/3⌋, h = w = ⌊d/3⌋.
+  // ⌊d/3⌋ ≠ 2⌊d/6⌋ exactly when d ≡ 4 (mod 6) — e.g. d = 64: 21 vs 20 — and there ⌊d/3⌋ is odd, so
+  // the reference's table has d/2 − 1 rotary pairs and cannot be applied (checked: it throws).
+  for (index_t d = 6; d <= 600; d += 2) {
+    const index_t third = d / 3, wan = 2 * (d / 6);
+    const rope_3d_split s = rope_3d_split_of(d);
+    EXPECT_EQ(s.frame + s.height + s.width, d);
+    EXPECT_EQ(s.height % 2 + s.frame % 2, 0) << d;
+    if (d % 6 != 4) {
+      EXPECT_EQ(third, wan) << d;
+      const rope_3d_split r = rope_3d_split_reference(d);
+      EXPECT_EQ(r.height, third) << d;
+      EXPECT_EQ(r.width, third) << d;
+      EXPECT_EQ(r.frame, d - 2 * third) << d;
+      EXPECT_EQ(s.height, r.height) << d;
+      EXPECT_EQ(s.frame, r.frame) << d;
+    } else {
+      EXPECT_EQ(third, wan + 1) << d;
+      EXPECT_THROW(rope_3d_split_reference(d), wbwam::error) << d;
+      EXPECT_EQ(s.height, wan) << d;
+      EXPECT_EQ(s.frame, d - 2 * wan) << d;
+    }
+  }
+  // By hand: 96 → ⌊96/3⌋ = 32: 32/32/32; 98 → 32, 98 − 64 = 34: 34/32/32; 64 → reference 22/21/21 (odd),
+  // wbwam 2·⌊64/6⌋ = 20: 24/20/20.
+  const auto s96 = rope_3d_split_of(96), s98 = rope_3d_split_of(98), s64 = rope_3d_split_of(64);
+  EXPECT_EQ(s96.frame, 32);
+  EXPECT_EQ(s96.height, 32);
+  EXPECT_EQ(s98.frame, 34);
+  EXPECT_EQ(s98.width, 32);
+  EXPECT_EQ(s64.frame, 24);
+  EXPECT_EQ(s64.height, 20);
+  try {
+    (void)rope_3d_split_reference(64);
+    ADD_FAILURE() << "the reference's odd split at d = 64 was accepted";
+  } catch (const wbwam::error& e) {
+    EXPECT_NE(std::string(e.what()).find("22/21/21"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("31 rotary pairs for 32"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Rope, ThreeDSplitFollowsWan) {
   const auto s128 = rope_3d_split_of(128);
   EXPECT_EQ(s128.frame, 44);

@@ -110,8 +110,11 @@ class Net:
         return self.freqs(torch.arange(n, dtype=torch.float64), self.head_dim)
 
     def rope_3d(self, frames, height, width):
-        hw = 2 * (self.head_dim // 6)
+        # WB-WAM wan_video_dit.py precompute_freqs_cis_3d: frame d - 2*(d//3), height = width = d//3
+        # (even for d % 6 in {0, 2}, the head sizes the reference runs; the oracle test uses d = 8: 4/2/2).
+        hw = self.head_dim // 3
         fd = self.head_dim - 2 * hw
+        assert hw % 2 == 0 and fd % 2 == 0, f"head_dim {self.head_dim}: the reference's 3-D RoPE split is odd"
         f, y, x = torch.meshgrid(torch.arange(frames), torch.arange(height), torch.arange(width), indexing="ij")
         f, y, x = (a.reshape(-1).double() for a in (f, y, x))
         return torch.cat([self.freqs(f, fd), self.freqs(y, hw), self.freqs(x, hw)], dim=1)

@@ -20,13 +20,33 @@ struct rope_table {
   index_t tokens() const { return cos.rows(); }
 };
 
-/// The 3-D split of a head dimension d into (frame, height, width) parts, Wan's
-/// h = w = 2·⌊d/6⌋, f = d − 2h (d = 128 → 44/42/42). All parts are even.
+/// The 3-D split of a head dimension d into (frame, height, width) parts. All parts are even.
 struct rope_3d_split {
   index_t frame, height, width;
 };
+
+/// The reference's split, literally (WB-WAM `training/src/wbwam/models/wan22/wan_video_dit.py`,
+/// `precompute_freqs_cis_3d`): frame = d − 2⌊d/3⌋, height = width = ⌊d/3⌋ (d = 128 → 44/42/42).
+/// It equals Wan's h = w = 2⌊d/6⌋ for d ≡ 0, 2 (mod 6) and differs only for d ≡ 4 (mod 6), where
+/// ⌊d/3⌋ = 2⌊d/6⌋ + 1 is odd: `precompute_freqs_cis(⌊d/3⌋)` then gives ⌊d/6⌋ rotary pairs per axis and
+/// the table d/2 − 1 pairs for d/2 — the reference cannot run such a head size (its rope_apply fails
+/// to broadcast). So this throws there, naming the split (e.g. d = 64: 22/21/21).
+inline rope_3d_split rope_3d_split_reference(index_t head_dim) {
+  WBWAM_CHECK(head_dim >= 6 && head_dim % 2 == 0, "rope 3-D: expected an even head_dim >= 6, got ", head_dim);
+  const index_t hw = head_dim / 3, f = head_dim - 2 * hw;
+  WBWAM_CHECK(hw % 2 == 0, "rope 3-D (reference split): head_dim ", head_dim, " gives frame/height/width ", f, "/", hw,
+              "/", hw, " with odd parts (", f / 2 + hw / 2 + hw / 2, " rotary pairs for ", head_dim / 2,
+              "): the reference's precompute_freqs_cis_3d cannot run head_dim = 4 (mod 6); rope_3d_split_of "
+              "uses Wan's 2*floor(d/6) there");
+  return {f, hw, hw};
+}
+
+/// The split wbwam uses: the reference's (rope_3d_split_reference) wherever the reference runs
+/// (d ≡ 0, 2 mod 6, e.g. 128 → 44/42/42, 96 → 32/32/32), and Wan's official
+/// h = w = 2⌊d/6⌋, f = d − 2h for d ≡ 4 (mod 6) (e.g. 64 → 24/20/20), so every even d >= 6 works.
 inline rope_3d_split rope_3d_split_of(index_t head_dim) {
   WBWAM_CHECK(head_dim >= 6 && head_dim % 2 == 0, "rope 3-D: expected an even head_dim >= 6, got ", head_dim);
+  if ((head_dim / 3) % 2 == 0) return rope_3d_split_reference(head_dim);
   const index_t hw = 2 * (head_dim / 6);
   return {head_dim - 2 * hw, hw, hw};
 }
@@ -56,7 +76,7 @@ void make_rope_1d(rope_table<Scalar>& t, index_t tokens, index_t head_dim, doubl
 /// 3-D RoPE for a frames × height × width token grid in frame-major, then row, then column order
 /// (token s = (f·H + y)·W + x), frames numbered from `frame_offset`. The first f/2 pairs rotate
 /// with the frame index, the next h/2 with the row, the last w/2 with the column, each with its own
-/// frequency ladder ω_j = θ^(−2j/part) (rope_3d_split_of).
+/// frequency ladder ω_j = θ^(−2j/part) (rope_3d_split_of: ⌊d/3⌋ for height and width, as the reference).
 template <class Scalar>
 void make_rope_3d(rope_table<Scalar>& t,
                   index_t frames,
