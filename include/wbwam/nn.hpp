@@ -8,6 +8,7 @@
 #include "wbwam/nn/dit_block.hpp"
 #include "wbwam/nn/feed_forward.hpp"
 #include "wbwam/nn/linear.hpp"
+#include "wbwam/nn/lr_schedule.hpp"
 #include "wbwam/nn/modulation.hpp"
 #include "wbwam/nn/module.hpp"
 #include "wbwam/nn/norm.hpp"

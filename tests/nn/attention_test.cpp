@@ -153,7 +153,7 @@ TEST(Rope, ThreeDSplitIsTheReferencesWhereverItRuns) {
   }
 }
 
-TEST(Rope, ThreeDSplitFollowsWan) {
+TEST(Rope, ThreeDSplitAt128And32) {
   const auto s128 = rope_3d_split_of(128);
   EXPECT_EQ(s128.frame, 44);
   EXPECT_EQ(s128.height, 42);
