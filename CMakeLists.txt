@@ -39,6 +39,23 @@ if(nlohmann_json_FOUND)
   list(APPEND WBWAM_EXPORTED wbwam_json)
 endif()
 
+# --- wbwam::yaml: trainer stage configurations (yaml-cpp, train/config.hpp) -----------------
+find_package(yaml-cpp QUIET)
+if(yaml-cpp_FOUND)
+  add_library(wbwam_yaml INTERFACE)
+  add_library(wbwam::yaml ALIAS wbwam_yaml)
+  if(TARGET yaml-cpp::yaml-cpp)
+    target_link_libraries(wbwam_yaml INTERFACE wbwam yaml-cpp::yaml-cpp)
+  else()
+    target_link_libraries(wbwam_yaml INTERFACE wbwam yaml-cpp)
+  endif()
+  target_compile_definitions(wbwam_yaml INTERFACE WBWAM_HAS_YAML=1)
+  set_target_properties(wbwam_yaml PROPERTIES EXPORT_NAME yaml)
+  list(APPEND WBWAM_EXPORTED wbwam_yaml)
+else()
+  message(STATUS "wbwam: yaml-cpp not found, wbwam::yaml is not provided")
+endif()
+
 # --- wbwam::urdf: the only target that sees urdfdom --------------------------------------
 if(WBWAM_WITH_URDF)
   find_package(urdfdom QUIET)

@@ -1,0 +1,10 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# The evaluation (include/wbwam/eval/, docs/eval.md). eval_test is the only translation unit that
+# includes the G1 forward kinematics; the baselines, metrics and JSON compile without it.
+if(TARGET wbwam::json)
+  wbwam_add_test(eval_baselines_test SOURCES eval_baselines_test.cpp LIBS wbwam::json)
+endif()
+if(WBWAM_KINEMATICS_TESTS_O0)
+  set_source_files_properties(eval_test.cpp PROPERTIES COMPILE_OPTIONS -O0)
+endif()
+wbwam_add_test(eval_test SOURCES eval_test.cpp)
