@@ -331,15 +331,20 @@ inline stage_config parse_stage_config(std::string_view yaml, std::string_view o
               root.IsNull() ? std::string("an empty document") : detail::describe(root));
   detail::place at{std::string(origin), "stage", YAML::Mark::null_mark(), false};
   YAML::Node stage_node;
-  for (auto it = root.begin(); it != root.end(); ++it)
-    if (it->first.IsScalar() && it->first.Scalar() == "stage") {
+  bool has_stage = false, has_steps = false;
+  for (auto it = root.begin(); it != root.end(); ++it) {
+    if (!it->first.IsScalar()) continue;
+    if (it->first.Scalar() == "stage" && !has_stage) {
       stage_node = it->second;
       at.mark = it->first.Mark();
+      has_stage = true;
     }
-  WBWAM_CHECK(stage_node.IsDefined(), "config ", origin, ": missing key 'stage' (pretrain, midtrain or posttrain)");
+    has_steps = has_steps || it->first.Scalar() == "steps";
+  }
+  WBWAM_CHECK(has_stage, "config ", origin, ": missing key 'stage' (pretrain, midtrain or posttrain)");
   stage_config c = reference_stage_config(detail::read_stage(stage_node, at));
   detail::read_map(c, root, "", at);
-  WBWAM_CHECK(root["steps"].IsDefined(), "config ", origin, ": missing key 'steps' (the number of optimiser steps)");
+  WBWAM_CHECK(has_steps, "config ", origin, ": missing key 'steps' (the number of optimiser steps)");
   validate(c, origin);
   return c;
 }
