@@ -8,6 +8,7 @@ packages=(
   liborocos-kdl-dev libkdl-parser-dev
   python3-torch python3-numpy zlib1g-dev libopenblas0-pthread
   libcli11-dev libyaml-cpp-dev libmujoco-dev
+  librsvg2-bin
 )
 missing=()
 for p in "${packages[@]}"; do
