@@ -83,6 +83,7 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/wbwamConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/wbwamConfig.cmake ${PROJECT_BINARY_DIR}/wbwamConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/cmake)
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/data OPTIONAL)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/wbwam/configs OPTIONAL)
 
 # --- project-internal builds --------------------------------------------------------------
 if(PROJECT_IS_TOP_LEVEL)
