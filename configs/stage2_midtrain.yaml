@@ -21,6 +21,8 @@ schedule:
 flow:
   time_sampler: shifted
   shift: 5.0
+  logit_m: 0.0              # logit-normal sampler only (not the reference's)
+  logit_s: 1.0
   loss_weight: gaussian_bump
 loss:
   lambda_video: 1.0
@@ -35,6 +37,7 @@ fk_loss:
   position_scale: 0.3
   orientation_weight: 1.0
   orientation_scale: 0.4
+  group_weights: {upper: 1.0, lower: 1.0, torso: 1.0}
 stats:
   mode: q01/q99
   stepwise: true

@@ -4,6 +4,7 @@
 // duplicate key, missing file, a directory, malformed YAML, bad overrides) is an error that names
 // the key, the file and the line.
 #include <algorithm>
+#include <array>
 #include <filesystem>
 #include <map>
 #include <fstream>
@@ -50,6 +51,7 @@ void expect_reference_common(const stage_config& c) {
   EXPECT_EQ(c.fk_loss.position_scale, 0.3);
   EXPECT_EQ(c.fk_loss.orientation_weight, 1.0);
   EXPECT_EQ(c.fk_loss.orientation_scale, 0.4);
+  EXPECT_EQ(c.fk_loss.group_weights, (std::array<double, 3>{1.0, 1.0, 1.0}));
   EXPECT_EQ(c.stats.mode, "q01/q99");
   EXPECT_TRUE(c.stats.stepwise);
   EXPECT_EQ(c.eval.seed, 42u);
@@ -105,6 +107,7 @@ TEST(TrainConfig, YamlRoundTrips) {
     stage_config c = load_stage_config(config_dir + "/" + f);
     c.optimizer.lr = 0.1 + 0.2;  // a number without a short decimal form
     c.eval.seed = 18446744073709551615ull;
+    c.fk_loss.group_weights[2] = 0.7;
     EXPECT_EQ(parse_stage_config(to_yaml(c), "round trip"), c) << f << "\n" << to_yaml(c);
   }
 }
@@ -130,6 +133,10 @@ TEST(TrainConfig, BadKeysAndValuesNameTheKeyFileAndLine) {
   EXPECT_TRUE(contains(err("flow:\n  time_sampler: beta\n"), "key 'flow.time_sampler': expected one of shifted, uniform, logit_normal, got 'beta'"));
   EXPECT_TRUE(contains(err("stats:\n  mode: q02/q98\n"), "key 'stats.mode': normalization mode: expected one of raw,"));
   EXPECT_TRUE(contains(err("eval:\n  executed_steps: 33\n"), "key 'eval.executed_steps': expected an integer in [1, 32], got 33"));
+  EXPECT_TRUE(contains(err("fk_loss:\n  group_weights: {upper: 1, lower: 1}\n"), "key 'fk_loss.group_weights': missing key 'torso'"));
+  EXPECT_TRUE(contains(err("fk_loss:\n  group_weights: {upper: 1, lower: 1, torso: 1, arms: 2}\n"), "key 'fk_loss.group_weights.arms': unknown key (known keys of 'fk_loss.group_weights': upper, lower, torso)"));
+  EXPECT_TRUE(contains(err("fk_loss:\n  group_weights:\n    upper: 1\n    upper: 2\n"), "config x.yaml:6:5: key 'fk_loss.group_weights.upper': duplicate key"));
+  EXPECT_TRUE(contains(err("fk_loss:\n  group_weights: {upper: -1, lower: 1, torso: 1}\n"), "key 'fk_loss.group_weights.upper': expected a number in [0, 1000000], got -1"));
   EXPECT_TRUE(contains(err("steps: 20\n"), "config x.yaml:3:1: key 'steps': duplicate key"));
   EXPECT_TRUE(contains(err("optimizer:\n  lr: 1e-4\n  lr: 2e-4\n"), "config x.yaml:5:3: key 'optimizer.lr': duplicate key"));
   EXPECT_TRUE(contains(err("sources:\n  a: 1\n  a: 2\n"), "config x.yaml:5:3: key 'sources.a': duplicate key"));
@@ -173,6 +180,8 @@ TEST(TrainConfig, OverridesAreValidatedTheSameWay) {
   EXPECT_EQ(c.sources.at("robot"), 1.0);
   EXPECT_EQ(c.steps, 12);
   EXPECT_EQ(c.eval.seed, 7u);
+  apply_override(c, "fk_loss.group_weights={upper: 2, lower: 1, torso: 0.5}");
+  EXPECT_EQ(c.fk_loss.group_weights, (std::array<double, 3>{2.0, 1.0, 0.5}));
   apply_override(c, "sources={a: 1, b: 2}");
   EXPECT_EQ(c.sources, (std::map<std::string, double>{{"a", 1.0}, {"b", 2.0}}));
   stage_config d = before;

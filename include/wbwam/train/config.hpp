@@ -8,6 +8,7 @@
 // validated the same way.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <span>
@@ -44,6 +45,7 @@ struct schedule_config {         // warm-up then cosine (_build_scheduler; §b.1
 struct flow_config {             // §b.1
   std::string time_sampler = "shifted";      ///< "shifted" (σ = φ_s(u)), "uniform" or "logit_normal"
   double shift = 5.0;                        ///< s of the shifted sampler (`train_shift`)
+  double logit_m = 0.0, logit_s = 1.0;       ///< m, s of the logit-normal sampler (not the reference's)
   std::string loss_weight = "gaussian_bump";  ///< "gaussian_bump" (the reference) or "uniform"
   friend bool operator==(const flow_config&, const flow_config&) = default;
 };
@@ -60,6 +62,7 @@ struct fk_loss_config {          // `fk_link_loss` of posttrain.yaml; docs/fk_lo
   bool enabled = false;
   double lambda = 1.0;           ///< λ_fk, the training step's multiplier of the term
   double weight = 0.05, position_scale = 0.3, orientation_weight = 1.0, orientation_scale = 0.4;
+  std::array<double, 3> group_weights{1.0, 1.0, 1.0};  ///< upper, lower, torso (`group_weights`)
   friend bool operator==(const fk_loss_config&, const fk_loss_config&) = default;
 };
 

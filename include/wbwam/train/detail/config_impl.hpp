@@ -175,6 +175,8 @@ inline const std::vector<leaf>& leaves() {
       {"schedule.lr_floor", [](stage_config& c, const YAML::Node& n, const place& p) { c.schedule.lr_floor = read_number(n, p, 0, 1); }},
       {"flow.time_sampler", [](stage_config& c, const YAML::Node& n, const place& p) { c.flow.time_sampler = read_choice(n, p, {"shifted", "uniform", "logit_normal"}); }},
       {"flow.shift", [](stage_config& c, const YAML::Node& n, const place& p) { c.flow.shift = read_number(n, p, 0, 1000, true); }},
+      {"flow.logit_m", [](stage_config& c, const YAML::Node& n, const place& p) { c.flow.logit_m = read_number(n, p, -100, 100); }},
+      {"flow.logit_s", [](stage_config& c, const YAML::Node& n, const place& p) { c.flow.logit_s = read_number(n, p, 0, 100, true); }},
       {"flow.loss_weight", [](stage_config& c, const YAML::Node& n, const place& p) { c.flow.loss_weight = read_choice(n, p, {"gaussian_bump", "uniform"}); }},
       {"loss.lambda_video", [](stage_config& c, const YAML::Node& n, const place& p) { c.loss.lambda_video = read_number(n, p, 0, 1e6); }},
       {"loss.lambda_action", [](stage_config& c, const YAML::Node& n, const place& p) { c.loss.lambda_action = read_number(n, p, 0, 1e6); }},
@@ -187,6 +189,29 @@ inline const std::vector<leaf>& leaves() {
       {"fk_loss.position_scale", [](stage_config& c, const YAML::Node& n, const place& p) { c.fk_loss.position_scale = read_number(n, p, 0, 100, true); }},
       {"fk_loss.orientation_weight", [](stage_config& c, const YAML::Node& n, const place& p) { c.fk_loss.orientation_weight = read_number(n, p, 0, 1e6); }},
       {"fk_loss.orientation_scale", [](stage_config& c, const YAML::Node& n, const place& p) { c.fk_loss.orientation_scale = read_number(n, p, 0, 100, true); }},
+      {"fk_loss.group_weights",
+       [](stage_config& c, const YAML::Node& n, const place& p) {
+         WBWAM_CHECK(n.IsMap(), p.str(), ": expected a mapping {upper, lower, torso} of weights >= 0, got ", describe(n));
+         constexpr std::string_view groups[] = {"upper", "lower", "torso"};
+         std::array<bool, 3> seen{};
+         std::array<double, 3> w{};
+         for (auto it = n.begin(); it != n.end(); ++it) {
+           place q = p;
+           q.mark = it->first.Mark();
+           const std::string name = it->first.IsScalar() ? it->first.Scalar() : std::string("?");
+           q.key = p.key + "." + name;
+           std::size_t g = 3;
+           for (std::size_t k = 0; k < 3; ++k)
+             if (groups[k] == name) g = k;
+           WBWAM_CHECK(g < 3, q.str(), ": unknown key (known keys of '", p.key, "': upper, lower, torso)");
+           WBWAM_CHECK(!seen[g], q.str(), ": duplicate key");
+           seen[g] = true;
+           w[g] = read_number(it->second, q, 0, 1e6);
+         }
+         for (std::size_t k = 0; k < 3; ++k)
+           WBWAM_CHECK(seen[k], p.str(), ": missing key '", groups[k], "' (expected upper, lower and torso)");
+         c.fk_loss.group_weights = w;
+       }},
       {"stats.mode",
        [](stage_config& c, const YAML::Node& n, const place& p) {
          WBWAM_CHECK(n.IsScalar(), p.str(), ": expected a normalization mode name, got ", describe(n));
@@ -427,6 +452,8 @@ inline std::string to_yaml(const stage_config& c) {
     << "flow:\n"
     << "  time_sampler: " << c.flow.time_sampler << "\n"
     << "  shift: " << number_text(c.flow.shift) << "\n"
+    << "  logit_m: " << number_text(c.flow.logit_m) << "\n"
+    << "  logit_s: " << number_text(c.flow.logit_s) << "\n"
     << "  loss_weight: " << c.flow.loss_weight << "\n"
     << "loss:\n"
     << "  lambda_video: " << number_text(c.loss.lambda_video) << "\n"
@@ -441,6 +468,9 @@ inline std::string to_yaml(const stage_config& c) {
     << "  position_scale: " << number_text(c.fk_loss.position_scale) << "\n"
     << "  orientation_weight: " << number_text(c.fk_loss.orientation_weight) << "\n"
     << "  orientation_scale: " << number_text(c.fk_loss.orientation_scale) << "\n"
+    << "  group_weights: {upper: " << number_text(c.fk_loss.group_weights[0])
+    << ", lower: " << number_text(c.fk_loss.group_weights[1]) << ", torso: " << number_text(c.fk_loss.group_weights[2])
+    << "}\n"
     << "stats:\n"
     << "  mode: " << c.stats.mode << "\n"
     << "  stepwise: " << b(c.stats.stepwise) << "\n"
