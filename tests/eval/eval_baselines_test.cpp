@@ -63,6 +63,8 @@ TEST(EvalMetrics, KnownJointOffsetGivesKnownRmse) {
   EXPECT_NEAR(m1.joint_rmse_rad, 0.2 / std::sqrt(29.0), 1e-12);
   EXPECT_NEAR(m1.first_step_joint_rmse_rad, 0.2 / std::sqrt(29.0), 1e-12);
   EXPECT_NEAR(ma.joint_rmse_rad, 0.05, 1e-12);
+  ASSERT_EQ(m1.step_joint_rmse_rad.size(), 4u);
+  for (double r : m1.step_joint_rmse_rad) EXPECT_NEAR(r, 0.2 / std::sqrt(29.0), 1e-12);
   EXPECT_EQ(m1.link_error_mm, 0.0);
   EXPECT_EQ(m1.windows, 3);
   EXPECT_EQ(m1.success_rate, 1.0);
@@ -89,6 +91,10 @@ TEST(EvalMetrics, PureTranslationGivesKnownLinkErrorAndThreshold) {
   EXPECT_NEAR(m.link_error_mm, (13.0 * (n - 2) + 40.0 + 50.5) / n, 1e-9);
   EXPECT_NEAR(m.link_rms_error_mm, std::sqrt((169.0 * (n - 2) + 1600.0 + 50.5 * 50.5) / n), 1e-9);
   EXPECT_NEAR(m.max_link_error_mm, 50.5, 1e-9);
+  ASSERT_EQ(m.step_link_error_mm.size(), 5u);
+  EXPECT_NEAR(m.step_link_error_mm[0], 13.0, 1e-9);
+  EXPECT_NEAR(m.step_link_error_mm[3], (13.0 * (3 * 13 - 1) + 40.0) / (3 * 13), 1e-9);
+  EXPECT_NEAR(m.step_link_error_mm[4], (13.0 * (3 * 13 - 1) + 50.5) / (3 * 13), 1e-9);
   EXPECT_EQ(m.successes, 2);
   EXPECT_NEAR(m.success_rate, 2.0 / 3.0, 1e-15);
   EXPECT_EQ(m.joint_rmse_rad, 0.0);
@@ -199,6 +205,10 @@ evaluation_table sample_table() {
   a.max_link_error_mm = 88.8;
   a.successes = 25;
   a.success_rate = 25.0 / 40.0;
+  for (int j = 0; j < 20; ++j) {
+    a.step_joint_rmse_rad.push_back(0.01 * (j + 1));
+    a.step_link_error_mm.push_back(2.5 * (j + 1) + 1.0 / 3.0);
+  }
   policy_metrics b = a;
   b.name = "hold pose";
   b.kind = "baseline";
@@ -238,6 +248,8 @@ TEST(EvalJson, WrittenAtomicallyAndReadBack) {
     EXPECT_EQ(x.link_rms_error_mm, y.link_rms_error_mm);
     EXPECT_EQ(x.success_rate, y.success_rate);
     EXPECT_EQ(x.successes, y.successes);
+    EXPECT_EQ(x.step_joint_rmse_rad, y.step_joint_rmse_rad);
+    EXPECT_EQ(x.step_link_error_mm, y.step_link_error_mm);
   }
   EXPECT_EQ(r.at("hold pose").kind, "baseline");
   EXPECT_NE(error_of([&] { (void)r.at("nope"); }).find("entries: 'stage III policy', 'hold pose'"), std::string::npos);
@@ -266,6 +278,10 @@ TEST(EvalJson, MalformedIsAnError) {
   EXPECT_NE(error_of([&] { (void)evaluation_from_json(with("\"windows\": 40", "\"windows\": \"40\"")); })
                 .find("windows: expected an integer, got string"),
             std::string::npos);
+  evaluation_table short_steps = sample_table();
+  short_steps.entries[1].step_link_error_mm.pop_back();
+  EXPECT_NE(error_of([&] { (void)evaluation_to_json(short_steps); }).find("expected per-step tables of 20 steps, got 20 and 19"),
+            std::string::npos);
   EXPECT_NE(error_of([&] { (void)evaluation_from_json(good.substr(0, good.size() / 2)); }).find("malformed JSON"),
             std::string::npos);
   EXPECT_NE(error_of([&] { (void)read_evaluation_json("/nonexistent/evaluation.json"); }).find("could not open"),
@@ -281,6 +297,14 @@ TEST(EvalTable, FormatsEveryEntry) {
   EXPECT_NE(s.find("| hold pose "), std::string::npos);
   EXPECT_NE(s.find("62.5%"), std::string::npos);
   EXPECT_NE(s.find("within 50 mm"), std::string::npos);
+  // steps 1-5 of the policy: joint RMSE sqrt(mean((0.01 j)^2), j = 1..5) = 0.01 sqrt(11), link 2.5·3 + 1/3 mm
+  const std::string t = format_step_table(sample_table());
+  EXPECT_NE(t.find("steps 1-5"), std::string::npos);
+  EXPECT_NE(t.find("steps 16-20"), std::string::npos);
+  char row[160];
+  std::snprintf(row, sizeof row, "| %-40s | %8.4f / %8.1f |", "stage III policy (seed 42)", 0.01 * std::sqrt(11.0),
+                2.5 * 3 + 1.0 / 3.0);
+  EXPECT_NE(t.find(row), std::string::npos) << t;
 }
 
 }  // namespace

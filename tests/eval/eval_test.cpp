@@ -176,6 +176,13 @@ TEST(Evaluator, BaselinesAreExactOnTheirMotions) {
   const policy_metrics hold = ev.evaluate(ramp, hold_pose{}, "hold");
   const policy_metrics cv = ev.evaluate(ramp, constant_velocity{}, "constant velocity");
   EXPECT_GT(hold.joint_rmse_rad, 1e-3);
+  // holding on a ramp of per-step velocity v errs by (j+1)·v at executed step j
+  const Eigen::RowVectorXd v = pose_row(0.01).segment(body, 29);
+  const double v_rms = std::sqrt(v.squaredNorm() / 29.0);
+  ASSERT_EQ(hold.step_joint_rmse_rad.size(), 20u);
+  for (std::size_t j = 0; j < 20; ++j) EXPECT_NEAR(hold.step_joint_rmse_rad[j], double(j + 1) * v_rms, 1e-12);
+  EXPECT_NEAR(hold.first_step_joint_rmse_rad, v_rms, 1e-12);
+  EXPECT_EQ(hold.step_link_error_mm[0] < hold.step_link_error_mm[19], true);
   EXPECT_LT(cv.joint_rmse_rad, 1e-12);
   EXPECT_LT(cv.link_error_mm, 1e-8);
   const nearest_neighbour nn(ramp);

@@ -55,6 +55,8 @@ struct policy_metrics {
   double max_link_error_mm = 0;           ///< the largest single ‖p̂ − p‖
   double success_rate = 0;                ///< successes / windows
   index_t successes = 0;                  ///< windows whose every link stayed within the threshold at every step
+  std::vector<double> step_joint_rmse_rad;  ///< [executed_steps]: the joint RMSE at each executed step
+  std::vector<double> step_link_error_mm;   ///< [executed_steps]: the mean link error at each executed step
 };
 
 /// The evaluation table (`evaluation.json`, docs/eval.md).
@@ -92,16 +94,21 @@ class metrics_accumulator {
   index_t next_step_ = 0;
   double window_max_mm_ = 0;
   double joint_sq_ = 0, first_joint_sq_ = 0, link_mm_ = 0, link_sq_mm_ = 0, max_mm_ = 0;
+  std::vector<double> step_joint_sq_, step_link_mm_;
   index_t joint_n_ = 0, first_joint_n_ = 0, link_n_ = 0, windows_ = 0, successes_ = 0;
 };
 
 /// The element-wise mean of several entries (the "mean over K seeds" row). Throws wbwam::error for
 /// an empty list or entries of different window counts.
-policy_metrics mean_of(const std::vector<policy_metrics>& entries, std::string name, std::string kind,
+inline policy_metrics mean_of(const std::vector<policy_metrics>& entries, std::string name, std::string kind,
                        std::string sampling);
 
 /// The table as Markdown, one line per entry (joint RMSE, first-step RMSE, link error, RMS, success).
-std::string format_table(const evaluation_table& table);
+inline std::string format_table(const evaluation_table& table);
+
+/// The per-step tables as Markdown: the executed steps cut into `bins` equal groups (the last one
+/// takes the remainder), each cell "joint RMSE [rad] / mean link error [mm]" over its steps.
+inline std::string format_step_table(const evaluation_table& table, int bins = 4);
 
 }  // namespace wbwam::eval
 

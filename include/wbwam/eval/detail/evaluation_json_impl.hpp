@@ -5,6 +5,7 @@
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -53,6 +54,19 @@ inline std::string text(const json& j, std::string_view where, std::string_view 
   return v.get<std::string>();
 }
 
+inline std::vector<double> numbers(const json& j, std::string_view where, std::string_view key, std::size_t n) {
+  const json& v = j.at(std::string(key));
+  WBWAM_CHECK(v.is_array() && v.size() == n, "evaluation json: ", where, ".", key, ": expected an array of ", n,
+              " numbers (one per executed step)");
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n; ++i) {
+    WBWAM_CHECK(v[i].is_number() && std::isfinite(v[i].get<double>()) && v[i].get<double>() >= 0, "evaluation json: ",
+                where, ".", key, "[", i, "]: expected a finite number >= 0");
+    out.push_back(v[i].get<double>());
+  }
+  return out;
+}
+
 inline void finite(double x, std::string_view entry, std::string_view key) {
   WBWAM_CHECK(std::isfinite(x), "evaluation_to_json: entry '", entry, "': ", key, " is not finite (", x, ")");
 }
@@ -76,6 +90,14 @@ inline std::string evaluation_to_json(const evaluation_table& table, int indent)
                           {"fk_max_link_error_mm", e.max_link_error_mm},
                           {"success_rate", e.success_rate}})
       detail::finite(x, e.name, key);
+    WBWAM_CHECK(e.step_joint_rmse_rad.size() == std::size_t(e.executed_steps) &&
+                    e.step_link_error_mm.size() == std::size_t(e.executed_steps),
+                "evaluation_to_json: entry '", e.name, "': expected per-step tables of ", e.executed_steps,
+                " steps, got ", e.step_joint_rmse_rad.size(), " and ", e.step_link_error_mm.size());
+    for (std::size_t j = 0; j < e.step_joint_rmse_rad.size(); ++j) {
+      detail::finite(e.step_joint_rmse_rad[j], e.name, "step_joint_rmse_rad");
+      detail::finite(e.step_link_error_mm[j], e.name, "step_fk_link_error_mm");
+    }
     entries.push_back({{"name", e.name},
                        {"kind", e.kind},
                        {"sampling", e.sampling},
@@ -87,7 +109,9 @@ inline std::string evaluation_to_json(const evaluation_table& table, int indent)
                        {"fk_link_rms_error_mm", e.link_rms_error_mm},
                        {"fk_max_link_error_mm", e.max_link_error_mm},
                        {"success_rate", e.success_rate},
-                       {"successes", e.successes}});
+                       {"successes", e.successes},
+                       {"step_joint_rmse_rad", e.step_joint_rmse_rad},
+                       {"step_fk_link_error_mm", e.step_link_error_mm}});
   }
   const json root = {{"format", "wbwam.evaluation"}, {"version", 1},          {"split", table.split},
                      {"fk_model", table.fk_model},   {"protocol", protocol}, {"entries", entries}};
@@ -134,7 +158,8 @@ inline evaluation_table evaluation_from_json(std::string_view text) {
     detail::check_keys(e, where,
                        {"name", "kind", "sampling", "windows", "executed_steps", "joint_rmse_rad",
                         "first_step_joint_rmse_rad", "fk_link_error_mm", "fk_link_rms_error_mm",
-                        "fk_max_link_error_mm", "success_rate", "successes"});
+                        "fk_max_link_error_mm", "success_rate", "successes", "step_joint_rmse_rad",
+                        "step_fk_link_error_mm"});
     policy_metrics m;
     m.name = detail::text(e, where, "name");
     m.kind = detail::text(e, where, "kind");
@@ -151,6 +176,8 @@ inline evaluation_table evaluation_from_json(std::string_view text) {
     m.max_link_error_mm = detail::number(e, where, "fk_max_link_error_mm", 0, big);
     m.success_rate = detail::number(e, where, "success_rate", 0, 1);
     m.successes = index_t(detail::integer(e, where, "successes", 0));
+    m.step_joint_rmse_rad = detail::numbers(e, where, "step_joint_rmse_rad", std::size_t(m.executed_steps));
+    m.step_link_error_mm = detail::numbers(e, where, "step_fk_link_error_mm", std::size_t(m.executed_steps));
     WBWAM_CHECK(m.successes <= m.windows, "evaluation json: ", where, ".successes (", m.successes,
                 ") exceeds windows (", m.windows, ")");
     t.entries.push_back(std::move(m));

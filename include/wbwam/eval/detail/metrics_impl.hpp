@@ -21,6 +21,8 @@ inline const policy_metrics& evaluation_table::at(std::string_view name) const {
 inline metrics_accumulator::metrics_accumulator(index_t executed_steps, double success_threshold_mm)
     : executed_steps_(executed_steps), threshold_mm_(success_threshold_mm) {
   WBWAM_CHECK(executed_steps >= 1, "metrics_accumulator: expected executed_steps >= 1, got ", executed_steps);
+  step_joint_sq_.assign(std::size_t(executed_steps), 0.0);
+  step_link_mm_.assign(std::size_t(executed_steps), 0.0);
   WBWAM_CHECK(std::isfinite(success_threshold_mm) && success_threshold_mm > 0,
               "metrics_accumulator: expected a finite success threshold > 0 mm, got ", success_threshold_mm);
 }
@@ -34,6 +36,7 @@ inline void metrics_accumulator::add_step(index_t step, const body_joints& q_hat
   const double sq = (q_hat - q).squaredNorm();
   joint_sq_ += sq;
   joint_n_ += q.size();
+  step_joint_sq_[std::size_t(step)] += sq;
   if (step == 0) {
     first_joint_sq_ += sq;
     first_joint_n_ += q.size();
@@ -41,6 +44,7 @@ inline void metrics_accumulator::add_step(index_t step, const body_joints& q_hat
   for (index_t l = 0; l < link_count; ++l) {
     const double mm = 1000.0 * (p_hat.col(l) - p.col(l)).norm();
     link_mm_ += mm;
+    step_link_mm_[std::size_t(step)] += mm;
     link_sq_mm_ += mm * mm;
     ++link_n_;
     max_mm_ = std::max(max_mm_, mm);
@@ -73,6 +77,10 @@ inline policy_metrics metrics_accumulator::result(std::string name, std::string 
   m.max_link_error_mm = max_mm_;
   m.successes = successes_;
   m.success_rate = double(successes_) / double(windows_);
+  for (std::size_t j = 0; j < step_joint_sq_.size(); ++j) {
+    m.step_joint_rmse_rad.push_back(std::sqrt(step_joint_sq_[j] / double(windows_ * body_joints::RowsAtCompileTime)));
+    m.step_link_error_mm.push_back(step_link_mm_[j] / double(windows_ * link_count));
+  }
   return m;
 }
 
@@ -87,6 +95,8 @@ inline policy_metrics mean_of(const std::vector<policy_metrics>& entries, std::s
   m.executed_steps = entries.front().executed_steps;
   const double inv = 1.0 / double(entries.size());
   double successes = 0;
+  m.step_joint_rmse_rad.assign(std::size_t(m.executed_steps), 0.0);
+  m.step_link_error_mm.assign(std::size_t(m.executed_steps), 0.0);
   for (const policy_metrics& e : entries) {
     WBWAM_CHECK(e.windows == m.windows && e.executed_steps == m.executed_steps, "mean_of: entry '", e.name,
                 "' has ", e.windows, " windows x ", e.executed_steps, " steps, expected ", m.windows, " x ",
@@ -98,6 +108,14 @@ inline policy_metrics mean_of(const std::vector<policy_metrics>& entries, std::s
     m.max_link_error_mm += inv * e.max_link_error_mm;
     m.success_rate += inv * e.success_rate;
     successes += inv * double(e.successes);
+    WBWAM_CHECK(e.step_joint_rmse_rad.size() == std::size_t(m.executed_steps) &&
+                    e.step_link_error_mm.size() == std::size_t(m.executed_steps),
+                "mean_of: entry '", e.name, "' has per-step tables of ", e.step_joint_rmse_rad.size(), " and ",
+                e.step_link_error_mm.size(), " steps, expected ", m.executed_steps);
+    for (std::size_t j = 0; j < std::size_t(m.executed_steps); ++j) {
+      m.step_joint_rmse_rad[j] += inv * e.step_joint_rmse_rad[j];
+      m.step_link_error_mm[j] += inv * e.step_link_error_mm[j];
+    }
   }
   m.successes = index_t(std::lround(successes));
   return m;
@@ -124,6 +142,41 @@ inline std::string format_table(const evaluation_table& table) {
                   label.c_str(), e.kind.c_str(), long(e.windows), e.joint_rmse_rad, e.first_step_joint_rmse_rad,
                   e.link_error_mm, e.link_rms_error_mm, 100.0 * e.success_rate);
     out += line;
+  }
+  return out;
+}
+
+inline std::string format_step_table(const evaluation_table& table, int bins) {
+  const index_t steps = table.options.executed_steps;
+  WBWAM_CHECK(bins >= 1 && bins <= steps, "format_step_table: expected 1 <= bins <= ", steps, ", got ", bins);
+  const index_t per = steps / bins;
+  std::string out = "by executed step (joint RMSE [rad] / mean link error [mm]):\n| entry                                    |";
+  char cell[128];
+  for (int b = 0; b < bins; ++b) {
+    const index_t lo = b * per, hi = b == bins - 1 ? steps : lo + per;
+    std::snprintf(cell, sizeof cell, " %19s |", ::wbwam::detail::concat("steps ", lo + 1, "-", hi).c_str());
+    out += cell;
+  }
+  out += "\n|------------------------------------------|";
+  for (int b = 0; b < bins; ++b) out += "---------------------|";
+  out += "\n";
+  for (const policy_metrics& e : table.entries) {
+    WBWAM_CHECK(e.step_joint_rmse_rad.size() == std::size_t(steps) && e.step_link_error_mm.size() == std::size_t(steps),
+                "format_step_table: entry '", e.name, "' has no per-step table of ", steps, " steps");
+    const std::string label = e.sampling.empty() || e.sampling == "deterministic" ? e.name : e.name + " (" + e.sampling + ")";
+    std::snprintf(cell, sizeof cell, "| %-40s |", label.c_str());
+    out += cell;
+    for (int b = 0; b < bins; ++b) {
+      const index_t lo = b * per, hi = b == bins - 1 ? steps : lo + per;
+      double sq = 0, mm = 0;
+      for (index_t j = lo; j < hi; ++j) {
+        sq += e.step_joint_rmse_rad[std::size_t(j)] * e.step_joint_rmse_rad[std::size_t(j)];
+        mm += e.step_link_error_mm[std::size_t(j)];
+      }
+      std::snprintf(cell, sizeof cell, " %8.4f / %8.1f |", std::sqrt(sq / double(hi - lo)), mm / double(hi - lo));
+      out += cell;
+    }
+    out += "\n";
   }
   return out;
 }
