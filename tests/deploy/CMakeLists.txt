@@ -1,0 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# The deployment loop (docs/deploy.md): the motion bridge, hand safety, the tracker, the 500 Hz
+# command writer with its LowCmd payload, the SPSC hand-off and the chunk scheduler.
+wbwam_add_test(test_deploy_bridge SOURCES motion_bridge_test.cpp LIBS wbwam_test_alloc_counter)
