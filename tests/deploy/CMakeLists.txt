@@ -3,3 +3,4 @@
 # command writer with its LowCmd payload, the SPSC hand-off and the chunk scheduler.
 wbwam_add_test(test_deploy_bridge SOURCES motion_bridge_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_deploy_hands SOURCES hand_safety_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_tracker SOURCES tracking_controller_test.cpp LIBS wbwam_test_alloc_counter)
