@@ -6,3 +6,4 @@ wbwam_add_test(test_deploy_hands SOURCES hand_safety_test.cpp LIBS wbwam_test_al
 wbwam_add_test(test_deploy_tracker SOURCES tracking_controller_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_deploy_writer SOURCES command_writer_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_deploy_realtime SOURCES realtime_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_scheduler SOURCES chunk_scheduler_test.cpp LIBS wbwam_test_alloc_counter)
