@@ -7,3 +7,10 @@ wbwam_add_test(test_deploy_tracker SOURCES tracking_controller_test.cpp LIBS wbw
 wbwam_add_test(test_deploy_writer SOURCES command_writer_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_deploy_realtime SOURCES realtime_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_deploy_scheduler SOURCES chunk_scheduler_test.cpp LIBS wbwam_test_alloc_counter)
+
+# `wbwam bridge` end to end (runs the built tool).
+if(TARGET wbwam_cli AND TARGET wbwam::json)
+  wbwam_add_test(test_deploy_bridge_cli SOURCES bridge_cli_test.cpp LIBS wbwam::json)
+  add_dependencies(test_deploy_bridge_cli wbwam_cli)
+  target_compile_definitions(test_deploy_bridge_cli PRIVATE WBWAM_CLI_PATH="$<TARGET_FILE:wbwam_cli>")
+endif()
