@@ -1,0 +1,15 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# The deployment loop on a simulated G1 (MuJoCo 2.2.2), when MuJoCo and nlohmann-json are found.
+find_path(WBWAM_MUJOCO_INCLUDE mujoco/mujoco.h)
+find_library(WBWAM_MUJOCO_LIBRARY mujoco)
+if(WBWAM_MUJOCO_INCLUDE AND WBWAM_MUJOCO_LIBRARY AND TARGET wbwam::json)
+  find_package(Threads REQUIRED)
+  add_executable(g1_deploy_sim main.cpp)
+  target_link_libraries(g1_deploy_sim PRIVATE wbwam::wbwam wbwam::json ${WBWAM_MUJOCO_LIBRARY} Threads::Threads)
+  target_include_directories(g1_deploy_sim SYSTEM PRIVATE ${WBWAM_MUJOCO_INCLUDE})
+  wbwam_sources_use_data(main.cpp)
+  wbwam_target_defaults(g1_deploy_sim)
+  add_test(NAME g1_deploy_sim_example
+           COMMAND g1_deploy_sim --seconds 2 --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_report.json)
+  set_tests_properties(g1_deploy_sim_example PROPERTIES LABELS example PASS_REGULAR_EXPRESSION "report: ")
+endif()
