@@ -9,7 +9,5 @@ if(WBWAM_MUJOCO_INCLUDE AND WBWAM_MUJOCO_LIBRARY AND TARGET wbwam::json)
   target_include_directories(g1_deploy_sim SYSTEM PRIVATE ${WBWAM_MUJOCO_INCLUDE})
   wbwam_sources_use_data(main.cpp)
   wbwam_target_defaults(g1_deploy_sim)
-  add_test(NAME g1_deploy_sim_example
-           COMMAND g1_deploy_sim --seconds 2 --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_report.json)
-  set_tests_properties(g1_deploy_sim_example PROPERTIES LABELS example PASS_REGULAR_EXPRESSION "report: ")
+  # its ctest (g1_deploy_sim_example) is registered in tests/deploy/CMakeLists.txt
 endif()

@@ -25,3 +25,11 @@ if(WBWAM_MUJOCO_INCLUDE AND WBWAM_MUJOCO_LIBRARY)
 else()
   message(STATUS "wbwam: MuJoCo not found; the simulated-G1 closed-loop test is not built")
 endif()
+
+# The reference application on the simulated G1, 2 s (examples/g1_deploy_sim): must end with
+# `report: PATH` and exits 0 only without a MuJoCo warning.
+if(TARGET g1_deploy_sim)
+  add_test(NAME g1_deploy_sim_example
+           COMMAND g1_deploy_sim --seconds 2 --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_report.json)
+  set_tests_properties(g1_deploy_sim_example PROPERTIES LABELS example)
+endif()
