@@ -21,6 +21,7 @@
 
 #include "wbwam/deploy.hpp"
 #include "wbwam/deploy/mujoco_g1.hpp"
+#include "wbwam/robots/g1.hpp"
 
 namespace {
 
@@ -111,6 +112,13 @@ int main(int argc, char** argv) {
   std::array<double, 29> joint_sq{}, joint_max{};
   long samples = 0;
   int torque_clamps = 0;
+  // 13-link error: the FK-loss links (robots/g1.hpp) in the pelvis frame, measured vs reference pose.
+  using Model = wbwam::robots::g1<double>;
+  const Model fk_model;
+  Model::data_type fk_measured(fk_model), fk_reference(fk_model);
+  constexpr auto links = wbwam::robots::g1_fk_loss_frames::ids;
+  std::array<double, links.size()> link_sq{}, link_max{};
+  body_vector<double> q_reference;
 
   sched.start(true);
   std::thread control([&] {
@@ -156,9 +164,18 @@ int main(int argc, char** argv) {
       const double rt = row_time.load(std::memory_order_acquire);
       const robot_state<double> now = sim.state();
       for (std::size_t k = 0; k < g1::body_dof; ++k) {
-        const double e = now.q(Eigen::Index(k)) - q_ref(k, rt);
+        q_reference(Eigen::Index(k)) = q_ref(k, rt);
+        const double e = now.q(Eigen::Index(k)) - q_reference(Eigen::Index(k));
         joint_sq[k] += e * e;
         joint_max[k] = std::max(joint_max[k], std::abs(e));
+      }
+      wbwam::forward_kinematics(fk_model, fk_measured, now.q, wbwam::robots::g1_fk_loss_frames{});
+      wbwam::forward_kinematics(fk_model, fk_reference, q_reference, wbwam::robots::g1_fk_loss_frames{});
+      for (std::size_t l = 0; l < links.size(); ++l) {
+        const double e = (wbwam::frame_pose(fk_model, fk_measured, links[l]).p -
+                          wbwam::frame_pose(fk_model, fk_reference, links[l]).p).norm();
+        link_sq[l] += e * e;
+        link_max[l] = std::max(link_max[l], e);
       }
       ++samples;
     }
@@ -178,6 +195,14 @@ int main(int argc, char** argv) {
     sq += joint_sq[k];
     mx = std::max(mx, joint_max[k]);
   }
+  json link_json = json::object();
+  double link_sq_all = 0, link_mx = 0;
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    const std::string name(wbwam::robots::g1_spec::frames[std::size_t(links[l])].name);
+    link_json[name] = {{"rms", samples ? std::sqrt(link_sq[l] / double(samples)) : 0}, {"max", link_max[l]}};
+    link_sq_all += link_sq[l];
+    link_mx = std::max(link_mx, link_max[l]);
+  }
   json warnings = json::array();
   for (int w : sim.warnings()) warnings.push_back(w);
   json report = {
@@ -187,7 +212,10 @@ int main(int argc, char** argv) {
       {"tracking", {{"samples", samples},
                     {"joint_rms_rad", samples ? std::sqrt(sq / double(samples * 29)) : 0},
                     {"joint_max_rad", mx},
-                    {"per_joint", joints}}},
+                    {"per_joint", joints},
+                    {"link_rms_m", samples ? std::sqrt(link_sq_all / double(samples * long(links.size()))) : 0},
+                    {"link_max_m", link_mx},
+                    {"per_link", link_json}}},
       {"writer_timing_s", {{"period_error", series(writer_timing.period_error.summary())},
                            {"execution", series(writer_timing.execution.summary())},
                            {"overruns", writer_timing.overruns}}},
@@ -219,9 +247,10 @@ int main(int argc, char** argv) {
     }
   }
   std::filesystem::rename(tmp, path);
-  std::printf("simulated %.2f s: joint RMS %.4f rad (max %.4f), writer period error p99 %.1f us, inference ratio %.4f, "
+  std::printf("simulated %.2f s: joint RMS %.4f rad (max %.4f), 13-link RMS %.4f m, writer period error p99 %.1f us, inference ratio %.4f, "
               "latches %llu, MuJoCo warnings %d\n",
               sim.time(), report["tracking"]["joint_rms_rad"].get<double>(), mx,
+              report["tracking"]["link_rms_m"].get<double>(),
               1e6 * writer_timing.period_error.summary().p99, sr.inference_ratio_p99,
               static_cast<unsigned long long>(ev.latches), sim.warning_count());
   std::printf("report: %s\n", std::filesystem::absolute(path).c_str());

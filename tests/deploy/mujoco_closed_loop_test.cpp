@@ -13,6 +13,7 @@
 #include "wbwam/deploy/chunk_scheduler.hpp"
 #include "wbwam/deploy/command_writer.hpp"
 #include "wbwam/deploy/mujoco_g1.hpp"
+#include "wbwam/robots/g1.hpp"
 
 namespace {
 
@@ -142,6 +143,31 @@ TEST(MujocoG1, ClosedLoopTracksAKnownReferenceWithoutWarnings) {
     EXPECT_LT(joint_max[k], waist_tilt ? 0.45 : 0.15) << g1::sdk_joint_names[k];
   }
   EXPECT_NEAR(sim.time(), 3.0, 1e-9);
+}
+
+TEST(MujocoG1, LinkPositionsAgreeWithTheLibraryFk) {
+  // The 13 FK-loss links in the pelvis frame: MuJoCo's body positions of the adapted model against
+  // wbwam's compile-time FK of the same joint angles (an independent implementation).
+  mujoco_g1 sim(mjcf);
+  body_vector<double> q;
+  for (std::size_t k = 0; k < g1::body_dof; ++k) q(Eigen::Index(k)) = q_ref(k, 0.37 + 0.11 * double(k)) + 0.1;
+  sim.reset(q);
+  using Model = wbwam::robots::g1<double>;
+  const Model model;
+  Model::data_type data(model);
+  wbwam::forward_kinematics(model, data, q);
+  const mjModel* m = sim.model();
+  const mjData* d = sim.data();
+  const int pelvis = mj_name2id(m, mjOBJ_BODY, "pelvis");
+  const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Rp(d->xmat + 9 * pelvis);
+  const Eigen::Map<const Eigen::Vector3d> pp(d->xpos + 3 * pelvis);
+  for (int f : wbwam::robots::g1_fk_loss_frames::ids) {
+    const std::string name(wbwam::robots::g1_spec::frames[std::size_t(f)].name);
+    const int b = mj_name2id(m, mjOBJ_BODY, name.c_str());
+    ASSERT_GE(b, 0) << name;
+    const Eigen::Vector3d p_mj = Rp.transpose() * (Eigen::Map<const Eigen::Vector3d>(d->xpos + 3 * b) - pp);
+    EXPECT_LT((p_mj - wbwam::frame_pose(model, data, f).p).norm(), 1e-5) << name;
+  }
 }
 
 TEST(MujocoG1, NonFiniteTargetNeverReachesTheSimulator) {
