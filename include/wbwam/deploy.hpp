@@ -4,6 +4,7 @@
 // statistics, periodic loop and chunk scheduler. Needs only Eigen (and std::thread).
 #pragma once
 
+#include "wbwam/deploy/chunk_inpainting.hpp"
 #include "wbwam/deploy/chunk_scheduler.hpp"
 #include "wbwam/deploy/clock.hpp"
 #include "wbwam/deploy/command_writer.hpp"
