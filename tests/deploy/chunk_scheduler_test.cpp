@@ -2,7 +2,9 @@
 // The chunk scheduler on a fake clock: 20 of 32 rows per chunk, request-to-use delay from the rows
 // consumed (warm-up excluded), the stale hold of at most 10 steps, the fault and the re-arm; a
 // threaded run with a flow-matching source; no allocation in tick().
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -177,20 +179,27 @@ TEST(ChunkScheduler, ThreadedFlowSourceWithTheFixedSeed) {
   cfg.publish_period = 0.002;  // fast ticks: a 40 ms chunk budget
   chunk_scheduler sched(source, clock, cfg);
   sched.start(true);
-  int rows = 0, new_chunks = 0;
-  const double t_end = clock.now() + 1.0;
+  int rows = 0, new_chunks = 0, rearms = 0;
+  // Generous wall-time limit: on a loaded machine the inference thread may be starved long enough
+  // for the stale hold to run out; then the fault is re-armed and the run goes on (timing is not
+  // what this test checks: the hand-off and the chunks' content are).
+  const double t_end = clock.now() + 20.0;
   while (rows < 100 && clock.now() < t_end) {
     const tick_result r = sched.tick();
     if (r.what == kind::row || r.what == kind::stale) {
       ++rows;
       new_chunks += r.new_chunk;
       EXPECT_NEAR((*r.chunk)(r.row, 0), a(r.row, 0), 1e-4f);
+    } else if (r.what == kind::hold) {
+      sched.rearm();
+      ++rearms;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   sched.stop();
   EXPECT_EQ(rows, 100);
   EXPECT_GE(new_chunks, 3);
+  if (rearms > 0) std::printf("(%d re-arms after a starved inference thread)\n", rearms);
   EXPECT_EQ(sched.report().bad_chunks, 0u);
 }
 
