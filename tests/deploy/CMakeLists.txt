@@ -1,0 +1,36 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# The deployment loop (docs/deploy.md): the motion bridge, hand safety, the tracker, the 500 Hz
+# command writer with its LowCmd payload, the SPSC hand-off and the chunk scheduler.
+wbwam_add_test(test_deploy_bridge SOURCES motion_bridge_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_hands SOURCES hand_safety_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_tracker SOURCES tracking_controller_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_writer SOURCES command_writer_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_realtime SOURCES realtime_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_scheduler SOURCES chunk_scheduler_test.cpp LIBS wbwam_test_alloc_counter)
+
+# `wbwam bridge` end to end (runs the built tool).
+if(TARGET wbwam_cli AND TARGET wbwam::json)
+  wbwam_add_test(test_deploy_bridge_cli SOURCES bridge_cli_test.cpp LIBS wbwam::json)
+  add_dependencies(test_deploy_bridge_cli wbwam_cli)
+  target_compile_definitions(test_deploy_bridge_cli PRIVATE WBWAM_CLI_PATH="$<TARGET_FILE:wbwam_cli>")
+endif()
+
+# The closed loop on a simulated G1 (Debian's libmujoco-dev 2.2.2), when MuJoCo is installed.
+find_path(WBWAM_MUJOCO_INCLUDE mujoco/mujoco.h)
+find_library(WBWAM_MUJOCO_LIBRARY mujoco)
+if(WBWAM_MUJOCO_INCLUDE AND WBWAM_MUJOCO_LIBRARY)
+  wbwam_sources_use_data(mujoco_closed_loop_test.cpp)
+  wbwam_add_test(test_deploy_mujoco SOURCES mujoco_closed_loop_test.cpp LIBS ${WBWAM_MUJOCO_LIBRARY})
+  target_include_directories(test_deploy_mujoco SYSTEM PRIVATE ${WBWAM_MUJOCO_INCLUDE})
+else()
+  message(STATUS "wbwam: MuJoCo not found; the simulated-G1 closed-loop test is not built")
+endif()
+
+# The reference application on the simulated G1, 2 s (examples/g1_deploy_sim): must end with
+# `report: PATH` and exits 0 only without a MuJoCo warning.
+if(TARGET g1_deploy_sim)
+  add_test(NAME g1_deploy_sim_example
+           COMMAND g1_deploy_sim --seconds 2 --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_report.json)
+  set_tests_properties(g1_deploy_sim_example PROPERTIES LABELS example)
+endif()
+wbwam_add_test(test_deploy_inpainting SOURCES chunk_inpainting_test.cpp LIBS wbwam_test_alloc_counter)
