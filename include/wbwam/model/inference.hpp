@@ -3,14 +3,17 @@
 //  - first_frame:   prefill the video expert once on the clean frame 0 (t = 0), then denoise the
 //                   actions alone against the cached K/V (the deployment default);
 //  - idm:           denoise the video first with the video expert on its own schedule (frame 0 held
-//                   clean), then denoise the actions attending to the whole denoised video (t = 0);
+//                   clean), then prefill every layer's K/V of the whole denoised video (t = 0) once and
+//                   denoise the actions with the cached action steps attending to all of it;
 //  - no_video:      the actions see text and proprio only; the video inputs are not read;
 //  - video_rollout: video and actions integrated together on lock-step grids (one joint forward per
 //                   evaluation, actions attending to all video), frame 0 re-pinned to the clean latent
 //                   after every step; returns the predicted latents (decode them with a LatentEncoder).
-// All modes integrate from fixed-seed noise with the Euler solver on Fast-WAM's shifted schedule.
+// All modes integrate from fixed-seed noise; the ODE solver is the engine's template parameter and
+// the schedules are run's arguments (defaults: Euler on Fast-WAM's shifted grid, shift 5, b.1).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 
@@ -55,28 +58,70 @@ struct inference_result {
   matrix<Scalar> video;   ///< [grid.tokens(), latent_channels] denoised latents (idm, video_rollout), else empty
 };
 
-/// Runs a MoT in any inference mode. Holds the workspaces between calls (the first call of a shape
-/// allocates; the ODE workspaces are made per call).
-template <class Scalar>
+/// Network calls of the engine's last run (what ran, not what it cost): the IDM action phase makes
+/// one prefill and `action_steps` cached steps, not a joint forward per step.
+struct inference_calls {
+  std::size_t joint_forwards = 0;  ///< mot::forward (IDM video phase, video rollout)
+  std::size_t prefills = 0;        ///< mot::prefill / prefill_no_video
+  std::size_t action_steps = 0;    ///< mot::action_step
+};
+
+/// Runs a MoT in any inference mode with the ODE solver `Solver` (an OdeSolver: euler, heun,
+/// midpoint, rk4, or your own; the solver is part of the engine because its register count sizes
+/// the workspaces the engine owns) on the schedules given to `run` (any Schedule; the schedule may
+/// change from call to call). Owns every workspace: the network's (one set per mode, so alternating
+/// modes does not resize them), the action caches, and the ODE registers; after the first call at a
+/// shape, a call allocates nothing (tests/model_inference/inference_no_alloc_test.cpp).
+template <class Scalar, OdeSolver Solver = euler>
 class inference_engine {
  public:
   using backend = eigen_backend<Scalar>;
+  using solver_type = Solver;
 
-  explicit inference_engine(const mot<Scalar>& net) : net_(&net) {}
+  explicit inference_engine(const mot<Scalar>& net, Solver solver = {}) : net_(&net), solver_(solver) {}
 
+  const Solver& solver() const { return solver_; }
+  /// The network calls of the last run.
+  const inference_calls& last_calls() const { return calls_; }
+
+  /// Fast-WAM's grids from the options (b.1): actions on shifted_schedule(action_steps, action_shift);
+  /// the IDM video on shifted_schedule(video_steps, video_shift), the rollout's video on
+  /// shifted_schedule(action_steps, video_shift) (lock-step needs equal step counts). The schedules
+  /// are kept between calls and rebuilt only when their N or shift change (no allocation).
   void run(inference_mode mode,
            const inference_inputs<Scalar>& in,
            const inference_options& opt,
            inference_result<Scalar>& out) {
+    WBWAM_CHECK(opt.action_steps >= 1, "inference: expected action_steps >= 1, got ", opt.action_steps);
+    const auto& sa = cached_schedule(sched_a_, opt.action_steps, opt.action_shift);
+    if (mode == inference_mode::idm) {
+      WBWAM_CHECK(opt.video_steps >= 1, "inference: expected video_steps >= 1, got ", opt.video_steps);
+      run(mode, in, sa, cached_schedule(sched_v_, opt.video_steps, opt.video_shift), opt.seed, out);
+    } else if (mode == inference_mode::video_rollout) {
+      run(mode, in, sa, cached_schedule(sched_r_, opt.action_steps, opt.video_shift), opt.seed, out);
+    } else {
+      run(mode, in, sa, sa, opt.seed, out);
+    }
+  }
+
+  /// Any schedules: `action_schedule` for the chunk; `video_schedule` for the video in idm (any
+  /// step count) and video_rollout (the action schedule's step count), not read otherwise. Action
+  /// noise ~ pcg32(seed), video noise of frames ≥ 1 ~ pcg32(seed + 1).
+  template <Schedule SA, Schedule SV>
+  void run(inference_mode mode,
+           const inference_inputs<Scalar>& in,
+           const SA& action_schedule,
+           const SV& video_schedule,
+           std::uint64_t seed,
+           inference_result<Scalar>& out) {
     const auto& c = net_->config();
     const index_t ta = in.action_tokens;
+    calls_ = {};
     WBWAM_CHECK(ta >= 1, "inference: expected at least 1 action token, got ", ta);
-    WBWAM_CHECK(opt.action_steps >= 1, "inference: expected action_steps >= 1, got ", opt.action_steps);
     out.action.resize(ta, c.action_channels);
     auto xa = backend::map_chunk(out.action);
-    fill_standard_normal<backend>(xa, opt.seed);
-    const shifted_schedule sched_a(opt.action_steps, opt.action_shift);
-    ode_workspace<backend> wa(xa.shape);
+    fill_standard_normal<backend>(xa, seed);
+    auto& wa = ode_registers(wa_, xa.shape);
     std::optional<typename backend::const_view> mask_a;
     if (in.action_mask) {
       nn::check_shape(*in.action_mask, ta, c.action_channels, "inference action_mask");
@@ -84,8 +129,9 @@ class inference_engine {
     }
     if (mode == inference_mode::no_video) {
       out.video.resize(0, c.latent_channels);
-      net_->prefill_no_video(ws_video_, cache_, in.text, in.proprio);
-      integrate_cached(sched_a, wa, xa, mask_a);
+      net_->prefill_no_video(none_.prefill, none_.cache, in.text, in.proprio);
+      ++calls_.prefills;
+      integrate_cached(none_, action_schedule, wa, xa, mask_a);
       return;
     }
     WBWAM_CHECK(in.grid.height >= 1 && in.grid.width >= 1,
@@ -93,85 +139,102 @@ class inference_engine {
     nn::check_shape(in.frame0, in.grid.tokens_per_frame(), c.latent_channels, "inference frame0");
     if (mode == inference_mode::first_frame) {
       out.video.resize(0, c.latent_channels);
-      net_->prefill(ws_video_, cache_, in.frame0, in.grid.height, in.grid.width, in.text, in.proprio);
-      integrate_cached(sched_a, wa, xa, mask_a);
+      net_->prefill(first_.prefill, first_.cache, in.frame0, in.grid.height, in.grid.width, in.text, in.proprio);
+      ++calls_.prefills;
+      integrate_cached(first_, action_schedule, wa, xa, mask_a);
       return;
     }
     WBWAM_CHECK(in.grid.frames >= 1, "inference: expected at least 1 video frame, got ", in.grid.frames);
+    if (mode == inference_mode::video_rollout)
+      WBWAM_CHECK(video_schedule.steps() == action_schedule.steps(),
+                  "inference video_rollout: expected video and action schedules of equal step counts, got ",
+                  video_schedule.steps(), " and ", action_schedule.steps());
     const index_t sv = in.grid.tokens(), f0 = in.grid.tokens_per_frame();
     out.video.resize(sv, c.latent_channels);
     out.video.topRows(f0) = in.frame0;
     auto xv_rest = backend::map(out.video.data() + f0 * c.latent_channels, shape3{1, sv - f0, c.latent_channels});
-    if (sv > f0) fill_standard_normal<backend>(xv_rest, opt.seed + 1);
+    if (sv > f0) fill_standard_normal<backend>(xv_rest, seed + 1);
     auto xv = backend::map_chunk(out.video);
-    ode_workspace<backend> wv(xv.shape);
-    scratch_a_.resize(ta, c.action_channels);
-    scratch_a_out_.resize(ta, c.action_channels);
-    scratch_v_.resize(sv, c.latent_channels);
+    auto& wv = ode_registers(wv_, xv.shape);
     if (mode == inference_mode::idm) {
-      WBWAM_CHECK(opt.video_steps >= 1, "inference: expected video_steps >= 1, got ", opt.video_steps);
       // 1. The video alone: actions are invisible to video rows, so any action input gives the same
       //    video velocity; frame 0's velocity is zeroed so it stays exactly clean.
       make_joint_mask(mask_, in.grid, ta, action_video_access::none);
+      nn::ensure_shape(scratch_a_, ta, c.action_channels);
+      nn::ensure_shape(scratch_a_out_, ta, c.action_channels);
       scratch_a_.setZero();
       const auto video_field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-        const mot_inputs<Scalar> mi{x.as_matrix(), in.grid,   nn::model_timestep(sigma), scratch_a_,
+        const mot_inputs<Scalar> mi{x.as_matrix(), in.grid,   model_timestep(sigma), scratch_a_,
                                     0.0,           in.text, in.proprio,     &mask_};
         net_->forward(ws_joint_, mi, v.as_matrix(), scratch_a_out_);
+        ++calls_.joint_forwards;
         v.as_matrix().topRows(f0).setZero();
       };
-      integrate(video_field, shifted_schedule(opt.video_steps, opt.video_shift), euler{}, wv, xv);
-      // 2. The actions, attending to the whole denoised (clean, t = 0) video.
-      make_joint_mask(mask_, in.grid, ta, action_video_access::all);
-      const auto action_field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-        const mot_inputs<Scalar> mi{out.video, in.grid,   0.0,         x.as_matrix(),
-                                    nn::model_timestep(sigma), in.text, in.proprio, &mask_};
-        net_->forward(ws_joint_, mi, scratch_v_, v.as_matrix());
-      };
-      integrate_actions(action_field, sched_a, wa, xa, mask_a);
+      integrate(video_field, video_schedule, solver_, wv, xv);
+      // 2. Every layer's K/V of the whole denoised (clean, t = 0) video, once; then the actions by
+      //    cached steps attending to all of it (= the joint forward with access::all, tested).
+      net_->prefill(idm_.prefill, idm_.cache, out.video, in.grid, in.text, in.proprio);
+      ++calls_.prefills;
+      integrate_cached(idm_, action_schedule, wa, xa, mask_a);
       return;
     }
     // video_rollout
     make_joint_mask(mask_, in.grid, ta, action_video_access::all);
     const auto joint_field = [&](typename backend::const_view x_v, double s_v, typename backend::const_view x_a,
                                  double s_a, typename backend::view v_v, typename backend::view v_a) {
-      const mot_inputs<Scalar> mi{x_v.as_matrix(), in.grid,   nn::model_timestep(s_v), x_a.as_matrix(),
-                                  nn::model_timestep(s_a),    in.text, in.proprio,   &mask_};
+      const mot_inputs<Scalar> mi{x_v.as_matrix(), in.grid,   model_timestep(s_v), x_a.as_matrix(),
+                                  model_timestep(s_a),        in.text, in.proprio,   &mask_};
       net_->forward(ws_joint_, mi, v_v.as_matrix(), v_a.as_matrix());
+      ++calls_.joint_forwards;
     };
     const auto repin = [&](std::size_t, typename backend::view x_v, typename backend::view) {
       x_v.as_matrix().topRows(f0) = in.frame0;
     };
-    integrate_lockstep(joint_field, shifted_schedule(opt.action_steps, opt.video_shift), sched_a, euler{}, wv, wa,
-                       xv, xa, mask_a, repin);
+    integrate_lockstep(joint_field, video_schedule, action_schedule, solver_, wv, wa, xv, xa, mask_a, repin);
   }
 
  private:
-  // The first-frame and no-video modes: the action expert alone against cache_.
-  void integrate_cached(const shifted_schedule& sched,
+  // A cached mode's state: the prefill's and the steps' network workspaces and the action cache.
+  struct cached_mode {
+    typename mot<Scalar>::workspace prefill, step;
+    action_cache<Scalar> cache;
+  };
+
+  // The action expert alone against the mode's cache (first_frame, no_video, idm's action phase);
+  // every action token sees every cached token and every action token (mask nullptr).
+  template <Schedule S>
+  void integrate_cached(cached_mode& m,
+                        const S& sched,
                         ode_workspace<backend>& wa,
                         typename backend::view xa,
                         const std::optional<typename backend::const_view>& mask) {
     const auto field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-      net_->action_step(ws_action_, cache_, x.as_matrix(), nn::model_timestep(sigma), nullptr, v.as_matrix());
+      net_->action_step(m.step, m.cache, x.as_matrix(), model_timestep(sigma), nullptr, v.as_matrix());
+      ++calls_.action_steps;
     };
-    integrate_actions(field, sched, wa, xa, mask);
+    if (mask) integrate(field, sched, solver_, wa, xa, *mask);
+    else integrate(field, sched, solver_, wa, xa);
   }
-  template <class Field>
-  static void integrate_actions(Field&& field,
-                                const shifted_schedule& sched,
-                                ode_workspace<backend>& wa,
-                                typename backend::view xa,
-                                const std::optional<typename backend::const_view>& mask) {
-    if (mask) integrate(field, sched, euler{}, wa, xa, *mask);
-    else integrate(field, sched, euler{}, wa, xa);
+
+  // The ODE registers of a state shape: made on the first call at that shape, then reused.
+  static ode_workspace<backend>& ode_registers(std::optional<ode_workspace<backend>>& w, shape3 shape) {
+    if (!w || !(w->shape() == shape)) w.emplace(shape, std::max<std::size_t>(Solver::buffers, 1));
+    return *w;
+  }
+  static const shifted_schedule& cached_schedule(std::optional<shifted_schedule>& s, std::size_t steps, double shift) {
+    if (!s || s->steps() != steps || s->shift() != shift) s.emplace(steps, shift);
+    return *s;
   }
 
   const mot<Scalar>* net_;
-  typename mot<Scalar>::workspace ws_video_, ws_action_, ws_joint_;
-  action_cache<Scalar> cache_;
+  Solver solver_;
+  cached_mode first_, none_, idm_;
+  typename mot<Scalar>::workspace ws_joint_;
   mask_matrix mask_;
-  matrix<Scalar> scratch_a_, scratch_v_, scratch_a_out_;
+  matrix<Scalar> scratch_a_, scratch_a_out_;
+  std::optional<ode_workspace<backend>> wa_, wv_;
+  std::optional<shifted_schedule> sched_a_, sched_v_, sched_r_;
+  inference_calls calls_;
 };
 
 }  // namespace wbwam::model

@@ -47,11 +47,15 @@ struct mot_inputs {
   const mask_matrix* mask;  ///< [Sv + T, Sv + T], e.g. make_joint_mask
 };
 
-/// What the fast path caches per observation: every layer's frame-0 video K/V (computed once at
-/// t = 0) and the action expert's text context.
+/// What the fast path caches per observation: every layer's video K/V (frame 0, or a whole clean
+/// video for IDM; computed once at t = 0) and the action expert's text context.
 template <class Scalar>
 struct action_cache {
   std::vector<nn::kv_cache<Scalar>> layers;
+  /// Per layer, `layers` packed once for the steps' attention (nn::sdpa::pack_kv; filled by prefill, a
+  /// snapshot like `blocks`). `action_step` uses them when their lengths match `layers`, else it
+  /// concatenates the raw K/V with the chunk's own every step.
+  std::vector<typename nn::sdpa<Scalar>::packed_kv> packed_layers;
   matrix<Scalar> context;  ///< the action expert's context [L + 1, action_dim]
   /// Per layer, the action blocks' cross-attention K/V of `context` (filled by prefill; they depend only on
   /// the context). `action_step` uses them while `context_kv_of` equals `context`, else recomputes them.
@@ -96,6 +100,8 @@ class mot {
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
     matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
     std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
+    mask_matrix prefill_mask;                      // the multi-frame prefill's video mask
+    video_grid prefill_mask_grid{-1, -1, -1};
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
@@ -266,23 +272,58 @@ class mot {
                index_t width,
                cref<Scalar> text,
                cref<Scalar> proprio) const {
-    const video_grid g0{1, height, width};
-    const index_t sv = g0.tokens();
-    nn::check_shape(frame0, sv, cfg_.latent_channels, "mot prefill frame0");
-    prepare_video(ws, g0);
+    nn::check_shape(frame0, height * width, cfg_.latent_channels, "mot prefill frame0");
+    prefill(ws, cache, frame0, video_grid{1, height, width}, text, proprio);
+  }
+
+  /// The prefill of a whole video (the IDM mode, reference b.3: the actions attend to all of the
+  /// denoised video): the video expert alone on `video` [grid.tokens(), latent_channels] with frame 0
+  /// at t = 0 and frames ≥ 1 at `t_video` (0 for a clean video), under the video rows of the
+  /// first-frame-causal mask (frame 0 sees frame 0, later frames all video; video never sees
+  /// actions, so its K/V do not depend on them), caching every layer's K/V of all Sv tokens and the
+  /// action context. `action_step` with mask nullptr then equals the action rows of the joint forward
+  /// with action_video_access::all on this video (tested). One frame: the frame-0 prefill above.
+  void prefill(workspace& ws,
+               action_cache<Scalar>& cache,
+               cref<Scalar> video,
+               const video_grid& grid,
+               cref<Scalar> text,
+               cref<Scalar> proprio,
+               double t_video = 0.0) const {
+    WBWAM_CHECK(grid.frames >= 1 && grid.height >= 1 && grid.width >= 1,
+                "mot prefill: expected a video grid of at least 1x1x1, got ", grid.frames, "x", grid.height, "x",
+                grid.width);
+    const index_t sv = grid.tokens();
+    nn::check_shape(video, sv, cfg_.latent_channels, "mot prefill video");
+    WBWAM_CHECK(std::isfinite(t_video), "mot prefill: expected a finite t_video, got ", t_video);
+    WBWAM_CHECK(video.allFinite(), "mot prefill: expected finite video latents");
+    prepare_video(ws, grid);
+    const mask_matrix* mask = nullptr;  // one frame: every token sees every token
+    if (grid.frames > 1) {
+      const auto& g = ws.prefill_mask_grid;
+      if (g.frames != grid.frames || g.height != grid.height || g.width != grid.width) {
+        make_joint_mask(ws.prefill_mask, grid, 0, action_video_access::none);
+        ws.prefill_mask_grid = grid;
+      }
+      mask = &ws.prefill_mask;
+    }
     embed_context(ws, text, proprio);
-    time_rows(ws, g0, 0.0, 0, 0.0);
+    time_rows(ws, grid, t_video, 0, 0.0);
     time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
-    patch_.apply(frame0, ws.xv[0]);
-    cache.layers.resize(video_.size());
+    patch_.apply(video, ws.xv[0]);
+    if (cache.layers.size() != video_.size()) cache.layers.resize(video_.size());
+    if (cache.packed_layers.size() != video_.size()) cache.packed_layers.resize(video_.size());
     for (std::size_t l = 0; l < video_.size(); ++l) {
       auto& lw = ws.layers[l];
       size_layer(lw, sv);
       video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q, lw.k, lw.v_);
-      core_.forward(lw.att, lw.q, lw.k, lw.v_, nullptr, lw.o);
+      auto& kv = cache.layers[l];
+      kv.k = lw.k;
+      kv.v = lw.v_;
+      core_.pack_kv(kv.k, kv.v, cache.packed_layers[l]);
+      if (l + 1 == video_.size()) break;  // the last layer's output is not needed
+      core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
       video_[l].finish(lw.v, ws.xv[l], lw.o, ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
-      cache.layers[l].k = lw.k;
-      cache.layers[l].v = lw.v_;
     }
     cache.context = ws.ctx_a;
     fill_context_kv(cache.context, cache.context_kv);
@@ -295,10 +336,13 @@ class mot {
   /// action_video_access::none, whatever the video input.
   void prefill_no_video(workspace& ws, action_cache<Scalar>& cache, cref<Scalar> text, cref<Scalar> proprio) const {
     embed_context(ws, text, proprio);
-    cache.layers.resize(video_.size());
-    for (auto& kv : cache.layers) {
-      kv.k.resize(0, inner_dim());
-      kv.v.resize(0, inner_dim());
+    if (cache.layers.size() != video_.size()) cache.layers.resize(video_.size());
+    if (cache.packed_layers.size() != video_.size()) cache.packed_layers.resize(video_.size());
+    for (std::size_t l = 0; l < video_.size(); ++l) {
+      auto& kv = cache.layers[l];
+      nn::ensure_shape(kv.k, 0, inner_dim());
+      nn::ensure_shape(kv.v, 0, inner_dim());
+      core_.pack_kv(kv.k, kv.v, cache.packed_layers[l]);
     }
     cache.context = ws.ctx_a;
     fill_context_kv(cache.context, cache.context_kv);
@@ -341,17 +385,30 @@ class mot {
                             cache.context_kv_of.cols() == cache.context.cols() && cache.context_kv_of == cache.context;
     if (!cached_ctx) fill_context_kv(cache.context, ws.context_kv);
     const auto& ckv = cached_ctx ? cache.context_kv : ws.context_kv;
+    // The video K/V packed once per chunk (prefill): only the chunk's own K/V are packed per step,
+    // and the attention's products are split into the cached part and the chunk's (sdpa::apply_cached).
+    bool packed_kv = cache.packed_layers.size() == cache.layers.size();
+    for (std::size_t l = 0; packed_kv && l < cache.layers.size(); ++l)
+      packed_kv = cache.packed_layers[l].length == cache.layers[l].length();
+    const index_t own = packed_kv ? 0 : c;  // rows of lw.k / lw.v_ before the chunk's own
     for (std::size_t l = 0; l < action_.size(); ++l) {
       auto& lw = ws.layers[l];
       const auto& kv = cache.layers[l];
-      for (auto* b : {&lw.k, &lw.v_}) nn::ensure_shape(*b, c + ta, inner_dim());
+      WBWAM_CHECK(kv.length() == c && kv.v.rows() == c, "mot action_step: expected ", c,
+                  " cached tokens in every layer, got ", kv.length(), " in layer ", l);
+      for (auto* b : {&lw.k, &lw.v_}) nn::ensure_shape(*b, own + ta, inner_dim());
       for (auto* b : {&lw.q, &lw.o}) nn::ensure_shape(*b, ta, inner_dim());
-      lw.k.topRows(c) = kv.k;
-      lw.v_.topRows(c) = kv.v;
+      if (!packed_kv) {
+        lw.k.topRows(c) = kv.k;
+        lw.v_.topRows(c) = kv.v;
+      }
       const auto* pk = packed ? &cache.blocks[l] : nullptr;
       action_[l].attention_inputs_apply(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q, lw.k.bottomRows(ta),
                                         lw.v_.bottomRows(ta), pk);
-      core_.apply(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
+      if (packed_kv)
+        core_.apply_cached(lw.att, lw.q, cache.packed_layers[l], lw.k, lw.v_, mask, lw.o);
+      else
+        core_.apply(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
       action_[l].finish_apply(lw.a, ws.xa[l], lw.o, ws.tt_a, ckv[l].k, ckv[l].v, ws.xa[l + 1], pk);
     }
     if (packed)

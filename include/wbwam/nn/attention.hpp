@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "wbwam/nn/detail/attention_kernels.hpp"
 #include "wbwam/nn/linear.hpp"
@@ -59,6 +60,53 @@ class sdpa {
       detail::sdpa_apply(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, ws.kh, ws.vh, out);
     else
       detail::sdpa_forward(q, k, v, mask, heads_, head_dim_, scale(), ws.probs, out);
+  }
+
+  /// Cached keys and values packed once for `apply_cached` (per head: scale · k_h and v_hᵀ in the
+  /// packed product's panels). A snapshot of the K/V it was packed from: pack again after they change.
+  struct packed_kv {
+    std::vector<detail::packed_weight<Scalar>> k, v;  // per head
+    index_t length = 0;                               // C, the cached tokens
+  };
+  /// Packs k, v [C, H·d_h] (C may be 0). No allocation after the first call at a size.
+  void pack_kv(cref<Scalar> k, cref<Scalar> v, packed_kv& p) const {
+    check_cols(k, inner_dim(), "sdpa pack_kv k");
+    check_shape(v, k.rows(), inner_dim(), "sdpa pack_kv v");
+    if (p.k.size() != static_cast<std::size_t>(heads_)) p.k.resize(static_cast<std::size_t>(heads_));
+    if (p.v.size() != static_cast<std::size_t>(heads_)) p.v.resize(static_cast<std::size_t>(heads_));
+    p.length = k.rows();
+    if (p.length == 0) return;
+    for (index_t h = 0; h < heads_; ++h)
+      detail::pack_head_kv(k, v, h, head_dim_, scale(), p.k[static_cast<std::size_t>(h)],
+                           p.v[static_cast<std::size_t>(h)]);
+  }
+
+  /// `apply` over the keys [cached ; k] and values [cached ; v] without re-packing the cached part:
+  /// only the Sk new keys are packed per call, and the score and output products are split into
+  /// the cached part and the new part (the output's second product continues the first's sums).
+  /// `mask` is [Sq, C + Sk] (nullptr = all). Equals `apply` on the concatenated K/V bit for bit
+  /// (every score and output is the same sequential sum; tested). No allocation after the first
+  /// call at a size.
+  void apply_cached(workspace& ws,
+                    cref<Scalar> q,
+                    const packed_kv& cached,
+                    cref<Scalar> k,
+                    cref<Scalar> v,
+                    const mask_matrix* mask,
+                    mref<Scalar> out) const {
+    check_cols(q, inner_dim(), "sdpa q");
+    check_cols(k, inner_dim(), "sdpa k");
+    check_shape(v, k.rows(), inner_dim(), "sdpa v");
+    WBWAM_CHECK(cached.length == 0 || (cached.k.size() == static_cast<std::size_t>(heads_) &&
+                                       cached.v.size() == static_cast<std::size_t>(heads_)),
+                "sdpa apply_cached: expected K/V packed for ", heads_, " heads (pack_kv), got ", cached.k.size());
+    WBWAM_CHECK(cached.length == 0 || (cached.k[0].in == head_dim_ && cached.k[0].out == cached.length),
+                "sdpa apply_cached: expected K/V packed at head_dim ", head_dim_, " for ", cached.length, " tokens");
+    WBWAM_CHECK(cached.length + k.rows() > 0, "sdpa apply_cached: expected at least one key, got none");
+    if (mask) check_shape(*mask, q.rows(), cached.length + k.rows(), "sdpa apply_cached mask");
+    check_shape(out, q.rows(), inner_dim(), "sdpa output");
+    detail::sdpa_apply_cached(q, cached.k.data(), cached.v.data(), cached.length, k, v, mask, heads_, head_dim_, scale(),
+                              ws.probs, ws.kh, ws.vh, out);
   }
 
   /// Needs the q, k, v of the last forward on `ws` (the caller owns them). dq, dk, dv are written.

@@ -104,6 +104,73 @@ void sdpa_apply(const cref<Scalar>& q,
   }
 }
 
+/// Pack one head's cached keys and values for sdpa_apply_cached: kh = scale · k_h [C, d] as the
+/// weight of q_h k_hᵀ, vh = v_hᵀ [d, C] as the weight of P_h v_h (the packing sdpa_apply does per call).
+template <class Scalar>
+void pack_head_kv(const cref<Scalar>& k,
+                  const cref<Scalar>& v,
+                  index_t head,
+                  index_t head_dim,
+                  Scalar scale,
+                  packed_weight<Scalar>& kh,
+                  packed_weight<Scalar>& vh) {
+  const index_t c0 = head * head_dim, c = k.rows();
+  pack_rows(k.data() + c0, k.outerStride(), c, head_dim, scale, kh);
+  pack_transposed(v.data() + c0, v.outerStride(), head_dim, c, vh);
+  kh.bias.resize(0);
+  vh.bias.resize(0);
+}
+
+/// sdpa_apply over the keys [cached ; new] with the cached part packed once (pack_head_kv, per head
+/// in kc[h], vc[h], C keys) and only the Sk new keys k, v packed per call: per head
+/// S_h = [q_h K_cᵀ | q_h k_hᵀ] (two products into the column blocks of the probabilities), the
+/// masked softmax over all C + Sk columns (mask [Sq, C + Sk]), and O_h = P_c V_c + P_new v_h (the
+/// second product continuing the first's sums). Each score and each output is the same sequential
+/// sum as in sdpa_apply over the concatenated keys, so the two agree bit for bit.
+template <class Scalar>
+void sdpa_apply_cached(const cref<Scalar>& q,
+                       const packed_weight<Scalar>* kc,
+                       const packed_weight<Scalar>* vc,
+                       index_t cached,
+                       const cref<Scalar>& k,
+                       const cref<Scalar>& v,
+                       const mask_matrix* mask,
+                       index_t heads,
+                       index_t head_dim,
+                       Scalar scale,
+                       matrix<Scalar>& probs,
+                       packed_weight<Scalar>& kh,
+                       packed_weight<Scalar>& vh,
+                       mref<Scalar>& out) {
+  const index_t sq = q.rows(), sn = k.rows(), sk = cached + sn, d = head_dim;
+  ensure_shape(probs, heads * sq, sk);
+  for (index_t h = 0; h < heads; ++h) {
+    const index_t c0 = h * d;
+    const cref<Scalar> qh = q.middleCols(c0, d);
+    mref<Scalar> p = probs.middleRows(h * sq, sq);
+    if (cached > 0) {
+      mref<Scalar> pc = p.leftCols(cached);
+      packed_apply(kc[h], qh, pc);
+    }
+    if (sn > 0) {
+      pack_rows(k.data() + c0, k.outerStride(), sn, d, scale, kh);
+      pack_transposed(v.data() + c0, v.outerStride(), d, sn, vh);
+      mref<Scalar> pn = p.rightCols(sn);
+      packed_apply(kh, qh, pn);
+    }
+    masked_softmax_rows(p.data(), sq, sk, mask, 0);
+    mref<Scalar> o = out.middleCols(c0, d);
+    if (cached > 0) {
+      packed_apply(vc[h], cref<Scalar>(p.leftCols(cached)), o);
+      if (sn > 0) packed_apply_add(vh, cref<Scalar>(p.rightCols(sn)), o);
+    } else if (sn > 0) {
+      packed_apply(vh, cref<Scalar>(p), o);
+    } else {
+      o.setZero();
+    }
+  }
+}
+
 /// Backward of sdpa_forward: with P the probabilities and dO = ∂L/∂out,
 /// dV_h = P_hᵀ dO_h, dP_h = dO_h V_hᵀ, dS_h = P_h ⊙ (dP_h − rowsum(dP_h ⊙ P_h)),
 /// dQ_h = scale · dS_h K_h, dK_h = scale · dS_hᵀ Q_h. Masked entries have P = 0 and so get no gradient.

@@ -174,7 +174,9 @@ template <class V>
 inline constexpr index_t block_rows = gemm_vector_registers >= 32 ? 12 : 6;
 
 // y[r0 .. r0+R−1, c0 .. c0+cols−1] for one panel: the R × P register block (cols ≤ P are stored).
-template <index_t R, class Scalar>
+// Accumulate: the block starts from y itself instead of the bias (y += x Wᵀ, the same sequential
+// sum over k continued from y's value).
+template <index_t R, bool Accumulate, class Scalar>
 [[gnu::always_inline]] inline void block(const Scalar* panel,
                                          const Scalar* bias,  // bias + c0, or nullptr
                                          const Scalar* x,
@@ -186,16 +188,30 @@ template <index_t R, class Scalar>
   using V = typename vec<Scalar>::type;
   constexpr index_t L = gemm_lanes<Scalar>, P = 2 * L;
   V a0[R], a1[R];
-  V b0 = splat<V>(Scalar(0)), b1 = b0;
-  if (bias) {
-    Scalar tmp[P] = {};
-    for (index_t c = 0; c < cols; ++c) tmp[c] = bias[c];
-    b0 = load<V>(tmp);
-    b1 = load<V>(tmp + L);
-  }
-  for (index_t r = 0; r < R; ++r) {
-    a0[r] = b0;
-    a1[r] = b1;
+  if constexpr (Accumulate) {
+    for (index_t r = 0; r < R; ++r) {
+      if (cols == P) {
+        a0[r] = load<V>(y + r * ldy);
+        a1[r] = load<V>(y + r * ldy + L);
+      } else {
+        Scalar tmp[P] = {};
+        for (index_t c = 0; c < cols; ++c) tmp[c] = y[r * ldy + c];
+        a0[r] = load<V>(tmp);
+        a1[r] = load<V>(tmp + L);
+      }
+    }
+  } else {
+    V b0 = splat<V>(Scalar(0)), b1 = b0;
+    if (bias) {
+      Scalar tmp[P] = {};
+      for (index_t c = 0; c < cols; ++c) tmp[c] = bias[c];
+      b0 = load<V>(tmp);
+      b1 = load<V>(tmp + L);
+    }
+    for (index_t r = 0; r < R; ++r) {
+      a0[r] = b0;
+      a1[r] = b1;
+    }
   }
   for (index_t k = 0; k < in; ++k) {
     const V w0 = load<V>(panel + k * P), w1 = load<V>(panel + k * P + L);
@@ -220,7 +236,7 @@ template <index_t R, class Scalar>
   }
 }
 
-template <index_t R, class Scalar>
+template <index_t R, bool Accumulate, class Scalar>
 void rows_tail(index_t rows,
                const Scalar* panel,
                const Scalar* bias,
@@ -232,34 +248,35 @@ void rows_tail(index_t rows,
                index_t cols) {
   if constexpr (R > 0) {
     if (rows == R)
-      block<R>(panel, bias, x, ldx, in, y, ldy, cols);
+      block<R, Accumulate>(panel, bias, x, ldx, in, y, ldy, cols);
     else
-      rows_tail<R - 1>(rows, panel, bias, x, ldx, in, y, ldy, cols);
+      rows_tail<R - 1, Accumulate>(rows, panel, bias, x, ldx, in, y, ldy, cols);
   }
 }
 
-template <class Scalar>
+template <bool Accumulate = false, class Scalar>
 void apply(const packed_weight<Scalar>& p, const Scalar* x, index_t ldx, index_t n, Scalar* y, index_t ldy) {
   constexpr index_t P = packed_weight<Scalar>::panel_width, R = block_rows;
-  const Scalar* bias = p.bias.size() != 0 ? p.bias.data() : nullptr;
+  const Scalar* bias = !Accumulate && p.bias.size() != 0 ? p.bias.data() : nullptr;
   for (index_t j = 0; j < p.panel_count(); ++j) {
     const index_t c0 = j * P, cols = p.out - c0 < P ? p.out - c0 : P;
     const Scalar* panel = p.panels.data() + j * p.in * P;
     const Scalar* bj = bias ? bias + c0 : nullptr;
     index_t r = 0;
-    for (; r + R <= n; r += R) block<R>(panel, bj, x + r * ldx, ldx, p.in, y + r * ldy + c0, ldy, cols);
-    if (r < n) rows_tail<R - 1>(n - r, panel, bj, x + r * ldx, ldx, p.in, y + r * ldy + c0, ldy, cols);
+    for (; r + R <= n; r += R)
+      block<R, Accumulate>(panel, bj, x + r * ldx, ldx, p.in, y + r * ldy + c0, ldy, cols);
+    if (r < n) rows_tail<R - 1, Accumulate>(n - r, panel, bj, x + r * ldx, ldx, p.in, y + r * ldy + c0, ldy, cols);
   }
 }
 
 // Types the kernel does not vectorize (AutoDiff, strict scalars): the same sums, one at a time.
-template <class Scalar>
+template <bool Accumulate = false, class Scalar>
 void apply_scalar(const packed_weight<Scalar>& p, const Scalar* x, index_t ldx, index_t n, Scalar* y, index_t ldy) {
   constexpr index_t P = packed_weight<Scalar>::panel_width;
   for (index_t i = 0; i < n; ++i)
     for (index_t o = 0; o < p.out; ++o) {
       const Scalar* panel = p.panels.data() + (o / P) * p.in * P + o % P;
-      Scalar s = p.bias.size() != 0 ? p.bias(o) : Scalar(0);
+      Scalar s = Accumulate ? y[i * ldy + o] : p.bias.size() != 0 ? p.bias(o) : Scalar(0);
       for (index_t k = 0; k < p.in; ++k) s += x[i * ldx + k] * panel[k * P];
       y[i * ldy + o] = s;
     }
@@ -277,6 +294,20 @@ void packed_apply(const packed_weight<Scalar>& p, const cref<Scalar>& x, mref<Sc
     gemm::apply(p, x.data(), x.outerStride(), x.rows(), y.data(), y.outerStride());
   else
     gemm::apply_scalar(p, x.data(), x.outerStride(), x.rows(), y.data(), y.outerStride());
+}
+
+/// y [n, out] += x [n, in] Wᵀ (the packed bias, if any, is not added): each element continues the
+/// sequential sum over k from y's value, so splitting the inner dimension of one product into two
+/// packed weights, [0, c) by `packed_apply` then [c, in) by `packed_apply_add`, gives the unsplit
+/// product bit for bit. x and y are row-major with unit inner stride and must not overlap.
+template <class Scalar>
+void packed_apply_add(const packed_weight<Scalar>& p, const cref<Scalar>& x, mref<Scalar>& y) {
+  check_shape(x, x.rows(), p.in, "packed product input");
+  check_shape(y, x.rows(), p.out, "packed product output");
+  if constexpr (gemm_vectorized<Scalar>)
+    gemm::apply<true>(p, x.data(), x.outerStride(), x.rows(), y.data(), y.outerStride());
+  else
+    gemm::apply_scalar<true>(p, x.data(), x.outerStride(), x.rows(), y.data(), y.outerStride());
 }
 
 }  // namespace wbwam::nn::detail
