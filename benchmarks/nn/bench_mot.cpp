@@ -2,9 +2,12 @@
 // The MoT at the miniature size of issue 4: D_v 256, D_a 128, 4 heads × 32, 4 layers, 147 video
 // tokens (3 latent frames of 7×7), 32 action tokens, 16 text tokens (+1 proprio); text width 256.
 // (1) one training step at batch 16 (forward, backward, AdamW); (2) a 20-step cached action-only
-// Euler denoise at batch 1 (with and without the once-per-observation prefill).
+// Euler denoise at batch 1 (with and without the once-per-observation prefill); (3) the IDM action
+// phase over the whole 3-frame video: 20 joint forwards (the engine before issue 10) against one
+// whole-video prefill + 20 cached steps (the engine now).
 #include <benchmark/benchmark.h>
 
+#include "wbwam/model/inference.hpp"
 #include "wbwam/model/training_step.hpp"
 #include "wbwam/nn/optim.hpp"
 
@@ -96,3 +99,38 @@ static void BM_mot_denoise20_cached(benchmark::State& state) { denoise<false>(st
 static void BM_mot_prefill_and_denoise20(benchmark::State& state) { denoise<true>(state); }
 BENCHMARK(BM_mot_denoise20_cached)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_mot_prefill_and_denoise20)->Unit(benchmark::kMillisecond);
+
+namespace {
+template <bool Cached>
+void idm_action_phase(benchmark::State& state) {
+  net_fixture f;
+  pcg32 g(4);
+  const matrix<float> video = random(g, grid.tokens(), f.cfg.latent_channels);
+  const matrix<float> text = random(g, text_tokens, f.cfg.text_dim), proprio = random(g, 1, f.cfg.proprio_dim);
+  const matrix<float> noise = random(g, actions, f.cfg.action_channels);
+  typename mot<float>::workspace wp, wa, wj;
+  action_cache<float> cache;
+  const mask_matrix mask = make_joint_mask(grid, actions, action_video_access::all);
+  matrix<float> a(actions, f.cfg.action_channels), v(actions, f.cfg.action_channels),
+      vv(grid.tokens(), f.cfg.latent_channels);
+  const shifted_schedule sched(20, 5.0);
+  for (auto _ : state) {
+    if (Cached) f.net.prefill(wp, cache, video, grid, text, proprio);
+    a = noise;
+    for (std::size_t k = 0; k < sched.steps(); ++k) {
+      const double t = wbwam::model_timestep(sched.sigma(k));
+      if (Cached)
+        f.net.action_step(wa, cache, a, t, nullptr, v);
+      else
+        f.net.forward(wj, mot_inputs<float>{video, grid, 0.0, a, t, text, proprio, &mask}, vv, v);
+      a += static_cast<float>(sched.sigma(k + 1) - sched.sigma(k)) * v;
+    }
+    benchmark::DoNotOptimize(a.data());
+  }
+}
+}  // namespace
+
+static void BM_mot_idm_actions20_joint_forward(benchmark::State& state) { idm_action_phase<false>(state); }
+static void BM_mot_idm_actions20_prefill_cached(benchmark::State& state) { idm_action_phase<true>(state); }
+BENCHMARK(BM_mot_idm_actions20_joint_forward)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_mot_idm_actions20_prefill_cached)->Unit(benchmark::kMillisecond);
