@@ -351,8 +351,10 @@ class mot {
   }
 
   /// Fast path, once per denoising step: the action expert alone, its queries attending to
-  /// [cached frame-0 K/V ; own K/V] (mask [T, C + T] or nullptr = all). Equals the action rows of
-  /// the joint forward with action_video_access::first_frame (tested to 1e-5 in float).
+  /// [cached video K/V ; own K/V] (mask [T, C + T] or nullptr = all). Equals the action rows of
+  /// the joint forward with action_video_access::first_frame after the frame-0 prefill (tested to
+  /// 1e-5 in float), with access::all after a whole-video prefill. The cached K/V are read packed
+  /// (cache.packed_layers, sdpa::apply_cached); only the chunk's own K/V are packed per step.
   void action_step(workspace& ws,
                    const action_cache<Scalar>& cache,
                    cref<Scalar> action,
