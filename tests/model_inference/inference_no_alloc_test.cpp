@@ -65,7 +65,8 @@ void expect_no_allocation_after_warm_up(Engine& eng, Run&& run) {
 }  // namespace
 
 TEST(InferenceNoAlloc, CounterSeesAllocations) {
-  EXPECT_GT(allocations_during([] { std::vector<int> v(10); }), 0);
+  std::vector<int> kept;  // outlives the lambda, so the compiler may not elide its allocation
+  EXPECT_GT(allocations_during([&] { kept.resize(10); }), 0);
   fixture f;
   inference_engine<float> eng(f.net);
   inference_result<float> r;
