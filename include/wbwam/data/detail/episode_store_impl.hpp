@@ -33,6 +33,10 @@ inline std::string shard_file_name(std::size_t s) {
   return buf;
 }
 
+/// "e<j>": the tensor-name prefix of slot j (built without `"literal" + std::string&&`, which trips
+/// g++ 12's -Wrestrict false positive).
+inline std::string slot_key(std::size_t j) { return ::wbwam::detail::concat("e", j); }
+
 inline std::string join(const std::string& dir, const std::string& file) {
   return (std::filesystem::path(dir) / file).string();
 }
@@ -185,7 +189,7 @@ inline void episode_store_writer::flush_shard() {
   for (std::size_t j = 0; j < pending_.size(); ++j) {
     const auto& e = pending_[j];
     const auto n = static_cast<std::uint64_t>(e.frames());
-    const std::string key = "e" + std::to_string(j);
+    const std::string key = detail::slot_key(j);
     stored_episode se;
     se.name = e.name;
     se.source = e.source;
@@ -302,7 +306,7 @@ inline episode_store_reader::episode_store_reader(std::string dir) : dir_(std::m
   const auto& js = j["shards"];
   WBWAM_CHECK(js.is_array(), w, ": field 'shards': expected an array, got ", js.type_name());
   for (std::size_t s = 0; s < js.size(); ++s) {
-    const std::string ws = w + " shards[" + std::to_string(s) + "]";
+    const std::string ws = ::wbwam::detail::concat(w, " shards[", s, "]");
     detail::check_keys(js[s], {"file", "bytes", "crc32", "episodes"}, ws);
     stored_shard sh;
     sh.file = detail::json_string(js[s]["file"], ws + " field 'file'");
@@ -323,7 +327,7 @@ inline episode_store_reader::episode_store_reader(std::string dir) : dir_(std::m
   std::size_t shard = 0, slot = 0;
   first_.assign(shards_.size(), 0);
   for (std::size_t i = 0; i < je.size(); ++i) {
-    const std::string we = w + " episodes[" + std::to_string(i) + "]";
+    const std::string we = ::wbwam::detail::concat(w, " episodes[", i, "]");
     const auto& x = je[i];
     detail::check_keys(x, {"name", "source", "text", "fps", "frames", "shard", "slot", "rows", "mask", "video"}, we);
     stored_episode e;
@@ -453,7 +457,7 @@ inline void episode_store_reader::open_shard(std::size_t s) {
     nlohmann::json names = nlohmann::json::array();
     for (std::size_t j = 0; j < sh.episodes; ++j) {
       const auto& e = episodes_[first + j];
-      const std::string key = "e" + std::to_string(j);
+      const std::string key = detail::slot_key(j);
       const auto f = static_cast<std::uint64_t>(e.frames);
       expect(key + ".rows", "F32", {f, std::uint64_t(row_dim)}, e.rows_begin, e.rows_end);
       expect(key + ".mask", "U8", {f, std::uint64_t(row_dim)}, e.mask_begin, e.mask_end);

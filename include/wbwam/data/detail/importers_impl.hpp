@@ -46,7 +46,7 @@ inline std::vector<episode> import_g1_clips(const std::string& dir, const g1_cli
 inline std::vector<std::string> hand_csv_columns() {
   std::vector<std::string> c{"t"};
   for (int f = 1; f <= 5; ++f)
-    for (int j = 1; j <= 4; ++j) c.push_back("finger" + std::to_string(f) + "_joint" + std::to_string(j));
+    for (int j = 1; j <= 4; ++j) c.push_back(::wbwam::detail::concat("finger", f, "_joint", j));
   return c;
 }
 

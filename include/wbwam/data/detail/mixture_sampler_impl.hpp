@@ -126,7 +126,7 @@ inline sampler_state sampler_state_from_json(std::string_view text) {
   WBWAM_CHECK(j["sources"].is_array(), "sampler state: key 'sources': expected an array");
   for (std::size_t i = 0; i < j["sources"].size(); ++i) {
     const auto& x = j["sources"][i];
-    const std::string where = "sampler state: sources[" + std::to_string(i) + "]";
+    const std::string where = ::wbwam::detail::concat("sampler state: sources[", i, "]");
     keys(x, {"name", "weight", "windows"}, where);
     WBWAM_CHECK(x["name"].is_string() && x["weight"].is_number(), where, ": expected a string name and a number weight");
     s.sources.push_back({x["name"].get<std::string>(), x["weight"].get<double>(), u64(x["windows"], "windows")});
