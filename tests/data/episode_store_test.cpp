@@ -2,6 +2,9 @@
 // The episode store (data/episode_store.hpp) and the importers (data/importers.hpp), on hand-made
 // tiny episodes and the shipped clips.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <csignal>
 
 #include <cmath>
 #include <fstream>
@@ -185,6 +188,34 @@ TEST(EpisodeStore, UnfinishedWriterLeavesNoIndex) {
   }
   EXPECT_FALSE(std::filesystem::exists(dir / "s/index.json"));
   expect_error([&] { episode_store_reader r(dir / "s"); }, {"no index", "did not finish"});
+}
+
+// A full disk, simulated with RLIMIT_FSIZE (writes past the limit fail with EFBIG; SIGXFSZ ignored):
+// the error names the file, no temporary file is left, and a store written before is untouched.
+TEST(EpisodeStore, FullDiskIsAnErrorAndLosesNothing) {
+  scratch_dir dir;
+  const auto eps = four_episodes();
+  write_episode_store(dir / "old", eps);
+  const std::string before = slurp(dir / "old/shard-00000.safetensors");
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = saved;
+  small.rlim_cur = 2000;  // bytes: the first shard (>= 4 KiB here) cannot be written
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string message;
+  try {
+    write_episode_store(dir / "new", eps);
+  } catch (const wbwam::error& e) {
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_NE(message.find("shard-00000.safetensors.tmp"), std::string::npos) << message;
+  EXPECT_NE(message.find("disk full"), std::string::npos) << message;
+  for (const auto& f : std::filesystem::directory_iterator(dir.path / "new")) ADD_FAILURE() << "left " << f.path();
+  EXPECT_EQ(slurp(dir / "old/shard-00000.safetensors"), before);
+  EXPECT_EQ(read_episode_store(dir / "old").size(), 4u);
 }
 
 class CorruptStore : public ::testing::Test {
