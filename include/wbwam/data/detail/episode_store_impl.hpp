@@ -337,8 +337,9 @@ inline episode_store_reader::episode_store_reader(std::string dir) : dir_(std::m
     WBWAM_CHECK(x["fps"].is_number(), we, " field 'fps': expected a number, got ", x["fps"].dump());
     e.fps = x["fps"].get<double>();
     WBWAM_CHECK(std::isfinite(e.fps) && e.fps > 0, we, " field 'fps': expected a finite rate > 0, got ", e.fps);
-    e.frames = static_cast<index_t>(detail::json_u64(x["frames"], we + " field 'frames'"));
-    WBWAM_CHECK(e.frames >= 2, we, " field 'frames': expected >= 2, got ", e.frames);
+    const std::uint64_t frames = detail::json_u64(x["frames"], we + " field 'frames'");
+    WBWAM_CHECK(frames >= 2 && frames < (1ull << 40), we, " field 'frames': expected 2 <= frames < 2^40, got ", frames);
+    e.frames = static_cast<index_t>(frames);
     e.shard = static_cast<std::size_t>(detail::json_u64(x["shard"], we + " field 'shard'"));
     e.slot = static_cast<std::size_t>(detail::json_u64(x["slot"], we + " field 'slot'"));
     WBWAM_CHECK(names.insert(e.name).second, we, " field 'name': '", e.name, "' appears twice in the index");
@@ -381,6 +382,9 @@ inline episode_store_reader::episode_store_reader(std::string dir) : dir_(std::m
       WBWAM_CHECK(e.video_end - e.video_begin == vb, we, " field 'video.bytes': expected ", vb, " bytes, got ",
                   e.video_end - e.video_begin);
     }
+    const std::uint64_t file_bytes = shards_[e.shard].bytes;
+    WBWAM_CHECK(e.rows_end <= file_bytes && e.mask_end <= file_bytes && e.video_end <= file_bytes, we,
+                ": byte ranges end past the shard's ", file_bytes, " bytes");
     episodes_.push_back(std::move(e));
   }
   WBWAM_CHECK(!episodes_.empty() || shards_.empty(), w, ": ", shards_.size(), " shards but no episodes");
@@ -405,6 +409,7 @@ inline void episode_store_reader::open_shard(std::size_t s) {
     const auto size = std::filesystem::file_size(path, ec);
     WBWAM_CHECK(!ec, "episode store: cannot stat shard '", path, "': ", ec.message());
     WBWAM_CHECK(size == sh.bytes, "episode store: shard '", path, "' has ", size, " bytes, the index says ", sh.bytes);
+    WBWAM_CHECK(size >= 8, "episode store: shard '", path, "': truncated: ", size, " bytes (expected at least 8)");
     // Checksum, streamed.
     std::vector<char> block(64 << 10);
     std::uint32_t crc = 0;
