@@ -10,6 +10,7 @@
 #include "alloc_counter.hpp"
 #include "test_dir.hpp"
 #include "wbwam/data/splits.hpp"
+#include "wbwam/data/window_stats.hpp"
 #include "wbwam/data/windows.hpp"
 
 namespace {
@@ -144,6 +145,9 @@ TEST(Windows, BatchNormalizesThenZeroesMaskedEntries) {
     for (index_t d = 0; d < 96; ++d)
       ASSERT_FLOAT_EQ(b.sample_proprio(index_t(i))(d), e.mask(k, d) ? float(k) + float(d) / 128.0f - 1.0f : 0.0f);
   }
+  // A sample binds to the training step's Eigen::Ref<const row-major matrix> without a copy.
+  const Eigen::Ref<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> ref = b.sample_action(1);
+  EXPECT_EQ(ref.data(), b.action.data() + 32 * 96);
   // Masked entries are exactly +0 (not −0 from a multiplication).
   EXPECT_FALSE(std::signbit(b.sample_action(2)(5, 0)));
   // The second call at the same batch size allocates nothing.
@@ -155,6 +159,64 @@ TEST(Windows, BatchNormalizesThenZeroesMaskedEntries) {
 }
 
 // ---------------------------------------------------------------------------------------------------
+
+TEST(WindowStats, PoolsLikeTheReference) {
+  // a: 4 rows (archive length 3), b: 3 rows (archive length 2); the third episode is not listed.
+  std::vector<episode> eps{tiny_episode("a", 4, 0), tiny_episode("b", 3, 100), tiny_episode("unused", 5, 1000)};
+  for (auto* e : {&eps[0], &eps[1]}) e->mask.col(50).setZero();  // a column without any valid value
+  const std::vector<std::size_t> list{0, 1};
+  const auto st = compute_window_stats(eps, list);
+  ASSERT_EQ(st.action.horizon, 32);
+  ASSERT_EQ(st.action.dim, 72);
+  ASSERT_EQ(st.state.horizon, 0);
+  // State, dim 0: archive states a0, a1, a2, b0, b1 = {0, 1, 2, 100, 101}.
+  EXPECT_EQ(st.state.min(0, 0), 0.0);
+  EXPECT_EQ(st.state.max(0, 0), 101.0);
+  EXPECT_DOUBLE_EQ(st.state.mean(0, 0), 204.0 / 5);
+  EXPECT_DOUBLE_EQ(st.state.std(0, 0), std::sqrt((40.8 * 40.8 + 39.8 * 39.8 + 38.8 * 38.8 + 59.2 * 59.2 + 60.2 * 60.2) / 5));
+  EXPECT_EQ(st.state.q01(0, 0), 0.0);    // v[⌊0.04⌋]
+  EXPECT_EQ(st.state.q99(0, 0), 100.0);  // v[⌊3.96⌋] = v[3]: the order statistic, not 100.96 (linear)
+  // Hand dim 40 is valid on even rows only: a0, a2, b0.
+  EXPECT_EQ(st.state.min(0, 40), 40.0 / 128);
+  EXPECT_EQ(st.state.max(0, 40), 100.0 + 40.0 / 128);
+  // Actions: s = 0 pools a1..a3, b1, b2; s = 1: a2, a3, b2; s = 2: a3; s = 3: nothing (zero stats).
+  EXPECT_EQ(st.action.min(0, 0), 1.0);
+  EXPECT_EQ(st.action.max(0, 0), 102.0);
+  EXPECT_EQ(st.action.q99(0, 0), 101.0);
+  EXPECT_EQ(st.action.min(1, 0), 2.0);
+  EXPECT_DOUBLE_EQ(st.action.mean(1, 0), (2.0 + 3.0 + 102.0) / 3);
+  EXPECT_EQ(st.action.min(2, 0), 3.0);
+  EXPECT_EQ(st.action.max(2, 0), 3.0);
+  EXPECT_EQ(st.action.std(2, 0), 0.0);
+  EXPECT_EQ(st.action.max.row(3).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(st.state.q99(0, 50), 0.0);
+  EXPECT_EQ(st.action.max.col(50).cwiseAbs().maxCoeff(), 0.0);
+  // Downsample 2: bases at global archive rows 0, 2, 4 = a0, a2, b1.
+  window_stats_options o;
+  o.downsample = 2;
+  const auto ds = compute_window_stats(eps, list, o);
+  EXPECT_DOUBLE_EQ(ds.state.mean(0, 0), (0.0 + 2.0 + 101.0) / 3);
+  EXPECT_EQ(ds.action.max(0, 0), 102.0);  // b1 + 1 = b2
+  EXPECT_EQ(ds.action.min(1, 0), 2.0);    // a0 + 2; a2 + 2 is past a's end, b1 + 2 past b's
+  EXPECT_EQ(ds.action.max(1, 0), 2.0);
+  // All episodes when no list is given; the stats drive a normalizer.
+  const auto all = compute_window_stats(eps);
+  EXPECT_EQ(all.state.max(0, 0), 1003.0);
+  const normalizer n(st.action);
+  Eigen::Matrix<double, 32, 96, Eigen::RowMajor> chunk = Eigen::Matrix<double, 32, 96, Eigen::RowMajor>::Zero();
+  chunk(0, 0) = 101.0;
+  n.normalize(chunk);
+  EXPECT_DOUBLE_EQ(chunk(0, 0), 1.0);  // at q99 of step 0
+}
+
+TEST(WindowStats, OrderStatistic) {
+  std::vector<double> v(100);
+  for (int i = 0; i < 100; ++i) v[std::size_t(i)] = i;
+  EXPECT_EQ(order_statistic(v, 0.99), 98.0);  // ⌊0.99 · 99⌋ = 98
+  EXPECT_EQ(order_statistic(v, 0.01), 0.0);
+  EXPECT_EQ(order_statistic(v, 1.0), 99.0);
+  expect_error([] { order_statistic({}, 0.5); }, "non-empty");
+}
 
 std::set<std::size_t> as_set(const std::vector<std::size_t>& v) { return {v.begin(), v.end()}; }
 
