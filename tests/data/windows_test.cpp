@@ -148,6 +148,9 @@ TEST(Windows, BatchNormalizesThenZeroesMaskedEntries) {
   // A sample binds to the training step's Eigen::Ref<const row-major matrix> without a copy.
   const Eigen::Ref<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> ref = b.sample_action(1);
   EXPECT_EQ(ref.data(), b.action.data() + 32 * 96);
+  const Eigen::Ref<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> pref = b.sample_proprio(2);
+  EXPECT_EQ(pref.data(), b.proprio.data() + 2 * 96);
+  EXPECT_EQ(pref.rows(), 1);
   // Masked entries are exactly +0 (not −0 from a multiplication).
   EXPECT_FALSE(std::signbit(b.sample_action(2)(5, 0)));
   // The second call at the same batch size allocates nothing.
