@@ -212,15 +212,6 @@ TEST(WindowStats, PoolsLikeTheReference) {
   EXPECT_DOUBLE_EQ(chunk(0, 0), 1.0);  // at q99 of step 0
 }
 
-TEST(WindowStats, OrderStatistic) {
-  std::vector<double> v(100);
-  for (int i = 0; i < 100; ++i) v[std::size_t(i)] = i;
-  EXPECT_EQ(order_statistic(v, 0.99), 98.0);  // ⌊0.99 · 99⌋ = 98
-  EXPECT_EQ(order_statistic(v, 0.01), 0.0);
-  EXPECT_EQ(order_statistic(v, 1.0), 99.0);
-  expect_error([] { order_statistic({}, 0.5); }, "non-empty");
-}
-
 std::set<std::size_t> as_set(const std::vector<std::size_t>& v) { return {v.begin(), v.end()}; }
 
 void expect_partition(const episode_split& s, std::size_t n) {

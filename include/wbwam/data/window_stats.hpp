@@ -19,6 +19,7 @@
 #include <span>
 
 #include "wbwam/data/windows.hpp"
+#include "wbwam/normalize/compute_stats.hpp"
 #include "wbwam/normalize/stats.hpp"
 
 namespace wbwam::data {
@@ -38,9 +39,6 @@ struct window_stats {
 /// Statistics of the listed episodes (all when `subset` is empty; e.g. a split's train list).
 inline window_stats compute_window_stats(std::span<const episode> episodes, std::span<const std::size_t> subset = {},
                                          const window_stats_options& options = {});
-
-/// The reference's order-statistic quantile of an ascending, non-empty span: v[⌊q (n − 1)⌋].
-inline double order_statistic(std::span<const double> sorted, double q);
 
 }  // namespace wbwam::data
 
