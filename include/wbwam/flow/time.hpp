@@ -5,8 +5,10 @@
 // are the only ways across (sigma = 1 - t).
 #pragma once
 
+#include <bit>
 #include <cmath>
 #include <concepts>
+#include <cstdint>
 #include <span>
 
 #include "wbwam/config.hpp"
@@ -78,6 +80,32 @@ inline constexpr double num_train_timesteps = 1000.0;
 /// definition: nn's time embedding, the training step and the inference engine all call it.
 constexpr double model_timestep(double sigma) { return num_train_timesteps * sigma; }
 constexpr double model_timestep(sigma_time s) { return model_timestep(s.value()); }
+
+/// x rounded to the nearest bfloat16 (8 exponent bits, 8 significant bits), ties to even — what
+/// torch's `tensor.to(torch.bfloat16)` does to a float32 tensor: x is first rounded to float32 (the
+/// reference computes 1000·σ in float32), then the low 16 bits of the float32 are rounded away.
+/// NaN stays NaN; a value beyond the largest bfloat16 gives ±inf, as in torch. Exact bfloat16 values
+/// (e.g. 0, 123, 300, 1000) come back unchanged; 777.7 gives 776, 257 gives 256 and 259 gives 260 (ties).
+inline double round_to_bfloat16(double x) {
+  const float f = static_cast<float>(x);
+  if (std::isnan(f)) return static_cast<double>(f);
+  std::uint32_t u = std::bit_cast<std::uint32_t>(f);
+  u += 0x7fffu + ((u >> 16) & 1u);  // round to nearest, ties to the even bfloat16
+  u &= 0xffff0000u;
+  return static_cast<double>(std::bit_cast<float>(u));
+}
+
+/// The precision of the model timestep fed to the time embedding.
+enum class timestep_precision {
+  exact,     ///< t = 1000·σ in double (the default)
+  bfloat16,  ///< t rounded to bfloat16 (flow-matching.md §b.10 "Time in bf16": the reference casts 1000σ to bf16)
+};
+
+/// The model timestep 1000·σ at `precision` (round_to_bfloat16 for timestep_precision::bfloat16).
+inline double model_timestep(double sigma, timestep_precision precision) {
+  const double t = model_timestep(sigma);
+  return precision == timestep_precision::bfloat16 ? round_to_bfloat16(t) : t;
+}
 
 namespace detail {
 /// phi_s(u) written as s u / (s u + (1 - u)): the same value, but the rounded denominator is never

@@ -4,6 +4,7 @@
 // backward, and the cached action-only fast path.
 #pragma once
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -38,7 +39,7 @@ struct mot_config {
 template <class Scalar>
 struct mot_inputs {
   cref<Scalar> video;  ///< [grid.tokens(), latent_channels] noisy latents, frame 0 the clean frame
-  video_grid grid;
+  video_grid grid;     ///< a grid of 0 tokens (e.g. video_grid{}): no video — the MoT runs the actions alone
   double t_video;           ///< model timestep 1000·σ_v of frames ≥ 1 (frame 0 always gets t = 0)
   cref<Scalar> action;      ///< [T, action_channels] noisy action chunk
   double t_action;          ///< model timestep 1000·σ_a
@@ -95,10 +96,12 @@ class mot {
     matrix<Scalar> ctx, ctx_v, ctx_a, e_v, e0_v, e_a, e0_a;
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
     matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
+    index_t tt_v_rows = 0;  // video rows of the last forward (0: it ran without video)
     std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
+    const std::size_t first = reg.size();
     WBWAM_CHECK(cfg.video_dim > 0 && cfg.action_dim > 0 && cfg.layers > 0 && cfg.heads > 0 && cfg.head_dim > 0,
                 "mot: expected positive widths, heads, head_dim and layers");
     const nn::dit_block_config vc{cfg.video_dim, cfg.video_ffn, cfg.heads, cfg.head_dim, cfg.video_dim, cfg.eps};
@@ -117,7 +120,14 @@ class mot {
     head_v_ = nn::output_head<Scalar>(reg, "video.head", cfg.video_dim, cfg.latent_channels, cfg.eps);
     act_out_ = nn::linear<Scalar>(reg, "action.head", cfg.action_dim, cfg.action_channels);
     core_ = nn::sdpa<Scalar>(cfg.heads, cfg.head_dim);
+    for (std::size_t i = first; i < reg.size(); ++i)
+      (reg[i].name.rfind("video.", 0) == 0 ? video_params_ : action_params_).push_back(&reg[i]);
   }
+
+  /// The MoT's parameters in the registry it was built on: the video expert ("video.*"), and the rest
+  /// (the action expert and the proprio encoder, which a sample without video still reaches).
+  std::span<nn::parameter<Scalar>* const> video_parameters() const { return video_params_; }
+  std::span<nn::parameter<Scalar>* const> action_parameters() const { return action_params_; }
 
   const mot_config& config() const { return cfg_; }
   index_t inner_dim() const { return cfg_.heads * cfg_.head_dim; }
@@ -142,18 +152,20 @@ class mot {
   }
 
   /// Joint forward of one sample → velocity predictions v̂_video [Sv, latent_channels] and
-  /// v̂_action [T, action_channels]. Caches everything `backward` needs in `ws`.
+  /// v̂_action [T, action_channels]. Caches everything `backward` needs in `ws`. With a grid of 0
+  /// tokens (Sv = 0: video [0, latent_channels], mask [T, T]) the video expert does not run at all
+  /// (no patch, time or context embedding, blocks or head), and `backward` reaches none of its parameters.
   void forward(workspace& ws, const mot_inputs<Scalar>& in, mref<Scalar> v_video, mref<Scalar> v_action) const {
     const index_t sv = in.grid.tokens(), ta = in.action.rows();
     check_inputs(in);
     nn::check_shape(v_video, sv, cfg_.latent_channels, "mot v_video");
     nn::check_shape(v_action, ta, cfg_.action_channels, "mot v_action");
     prepare(ws, in.grid, ta);
-    embed_context(ws, in.text, in.proprio);
+    embed_context(ws, in.text, in.proprio, sv > 0);
     time_rows(ws, in.grid, in.t_video, ta, in.t_action);
-    time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
+    if (sv > 0) time_v_.forward(ws.time_v, ws.t_v, ws.e_v, ws.e0_v);
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
-    patch_.forward(ws.patch, in.video, ws.xv[0]);
+    if (sv > 0) patch_.forward(ws.patch, in.video, ws.xv[0]);
     act_in_.forward(ws.act_in, in.action, ws.xa[0]);
     run_layers(ws, in.mask, v_video, v_action);
   }
@@ -211,11 +223,25 @@ class mot {
   /// Backward of the last forward on `ws`: ∂L/∂v̂_video, ∂L/∂v̂_action → every parameter gradient
   /// (accumulated). Inputs (latents, actions, text, proprio) are not differentiated.
   void backward(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action) const {
-    const index_t sv = ws.xv[0].rows(), ta = ws.xa[0].rows();
+    backward_impl(ws, d_video, d_action, nullptr);
+  }
+
+  /// The same, and `d_text` [L, text_dim] receives (is overwritten with) ∂L/∂text, the gradient with
+  /// respect to the text context of the last forward (through both experts' context MLPs), so that a
+  /// learned text encoder can be trained through the MoT.
+  void backward(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action, mref<Scalar> d_text) const {
+    backward_impl(ws, d_video, d_action, &d_text);
+  }
+
+ private:
+  void backward_impl(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action, mref<Scalar>* d_text) const {
+    const index_t sv = video_rows(ws), ta = ws.xa[0].rows();
     nn::check_shape(d_video, sv, cfg_.latent_channels, "mot backward d_video");
     nn::check_shape(d_action, ta, cfg_.action_channels, "mot backward d_action");
     const index_t dvid = cfg_.video_dim, dact = cfg_.action_dim, lc = ws.ctx.rows();
-    for (auto* b : {&ws.dxv, &ws.dyv}) nn::ensure_shape(*b, sv, dvid);
+    if (d_text) nn::check_shape(*d_text, lc - 1, cfg_.text_dim, "mot backward d_text");
+    if (sv > 0)
+      for (auto* b : {&ws.dxv, &ws.dyv}) nn::ensure_shape(*b, sv, dvid);
     for (auto* b : {&ws.dxa, &ws.dya}) nn::ensure_shape(*b, ta, dact);
     nn::ensure_shape(ws.de_v, ws.e_v.rows(), dvid);
     nn::ensure_shape(ws.de0_v, ws.e0_v.rows(), 6 * dvid);
@@ -227,34 +253,51 @@ class mot {
     ws.de0_a.setZero();
     ws.dctx_v.setZero();
     ws.dctx_a.setZero();
-    head_v_.backward(ws.head_v, ws.tt_v, d_video, ws.dyv, ws.de_v);
+    const bool video = sv > 0;  // Sv = 0: the video expert did not run
+    if (video) head_v_.backward(ws.head_v, ws.tt_v, d_video, ws.dyv, ws.de_v);
     act_out_.backward(ws.act_out, d_action, ws.dya);
     for (std::size_t li = video_.size(); li-- > 0;) {
       auto& lw = ws.layers[li];
       const index_t s = sv + ta;
       for (auto* b : {&lw.dq, &lw.dk, &lw.dv, &lw.da}) nn::ensure_shape(*b, s, inner_dim());
-      video_[li].finish_backward(lw.v, ws.tt_v, ws.dyv, ws.dxv, lw.da.topRows(sv), ws.dctx_v);
+      if (video) video_[li].finish_backward(lw.v, ws.tt_v, ws.dyv, ws.dxv, lw.da.topRows(sv), ws.dctx_v);
       action_[li].finish_backward(lw.a, ws.tt_a, ws.dya, ws.dxa, lw.da.bottomRows(ta), ws.dctx_a);
       core_.backward(lw.att, lw.q, lw.k, lw.v_, lw.da, lw.dq, lw.dk, lw.dv);
-      video_[li].attention_inputs_backward(lw.v, ws.tt_v, &ws.rope_v, lw.dq.topRows(sv), lw.dk.topRows(sv),
-                                           lw.dv.topRows(sv), ws.dxv, ws.de0_v);
+      if (video)
+        video_[li].attention_inputs_backward(lw.v, ws.tt_v, &ws.rope_v, lw.dq.topRows(sv), lw.dk.topRows(sv),
+                                             lw.dv.topRows(sv), ws.dxv, ws.de0_v);
       action_[li].attention_inputs_backward(lw.a, ws.tt_a, &ws.rope_a, lw.dq.bottomRows(ta), lw.dk.bottomRows(ta),
                                             lw.dv.bottomRows(ta), ws.dxa, ws.de0_a);
-      ws.dyv.swap(ws.dxv);
+      if (video) ws.dyv.swap(ws.dxv);
       ws.dya.swap(ws.dxa);
     }
-    patch_.backward(ws.patch, ws.dyv, nn::no_grad<Scalar>());
+    if (video) patch_.backward(ws.patch, ws.dyv, nn::no_grad<Scalar>());
     act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
-    time_v_.backward(ws.time_v, ws.de_v, ws.de0_v);
+    if (video) time_v_.backward(ws.time_v, ws.de_v, ws.de0_v);
     time_a_.backward(ws.time_a, nn::no_grad<Scalar>(), ws.de0_a);
     nn::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
     nn::ensure_shape(ws.dctx_in2, lc, cfg_.text_dim);
-    text_v_.backward(ws.text_v, ws.dctx_v, ws.dctx_in);
+    if (video) text_v_.backward(ws.text_v, ws.dctx_v, ws.dctx_in);
     text_a_.backward(ws.text_a, ws.dctx_a, ws.dctx_in2);
     nn::ensure_shape(ws.dprop, 1, cfg_.text_dim);
-    ws.dprop = ws.dctx_in.bottomRows(1) + ws.dctx_in2.bottomRows(1);
+    if (video)
+      ws.dprop = ws.dctx_in.bottomRows(1) + ws.dctx_in2.bottomRows(1);
+    else
+      ws.dprop = ws.dctx_in2.bottomRows(1);
     proprio_.backward(ws.proprio, ws.dprop, nn::no_grad<Scalar>());
+    if (d_text) {
+      // The text rows of the context [text; Linear(proprio)] feed both experts' context MLPs.
+      if (video)
+        d_text->noalias() = ws.dctx_in.topRows(lc - 1) + ws.dctx_in2.topRows(lc - 1);
+      else
+        d_text->noalias() = ws.dctx_in2.topRows(lc - 1);
+    }
   }
+
+  // Video rows of the last forward: 0 when it ran without video (ws.xv may hold an older forward's).
+  static index_t video_rows(const workspace& ws) { return ws.tt_v_rows; }
+
+ public:
 
   /// Fast path, once per observation (use a workspace of its own, apart from the action steps'): run the video expert
   /// alone on the clean frame 0 (frame0 [H·W, latent_channels], t = 0, frame 0 attends only to itself as under the
@@ -363,9 +406,9 @@ class mot {
  private:
   void check_inputs(const mot_inputs<Scalar>& in) const {
     const index_t sv = in.grid.tokens(), ta = in.action.rows();
-    WBWAM_CHECK(in.grid.frames >= 1 && in.grid.height >= 1 && in.grid.width >= 1,
-                "mot: expected a video grid of at least 1x1x1, got ", in.grid.frames, "x", in.grid.height, "x",
-                in.grid.width);
+    WBWAM_CHECK(in.grid.frames >= 0 && in.grid.height >= 0 && in.grid.width >= 0,
+                "mot: expected a video grid of at least 1x1x1, or one of 0 tokens for no video, got ", in.grid.frames,
+                "x", in.grid.height, "x", in.grid.width);
     nn::check_shape(in.video, sv, cfg_.latent_channels, "mot video latents");
     nn::check_cols(in.action, cfg_.action_channels, "mot action");
     nn::check_cols(in.text, cfg_.text_dim, "mot text");
@@ -380,19 +423,20 @@ class mot {
 
   // The layer stack and heads over ws.xv[0] (all video tokens) and ws.xa[0].
   void run_layers(workspace& ws, const mask_matrix* mask, mref<Scalar> v_video, mref<Scalar> v_action) const {
-    const index_t sv = ws.xv[0].rows(), ta = ws.xa[0].rows(), s = sv + ta;
+    const index_t sv = ws.tt_v_rows, ta = ws.xa[0].rows(), s = sv + ta;
     for (std::size_t l = 0; l < video_.size(); ++l) {
       auto& lw = ws.layers[l];
       size_layer(lw, s);
-      video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q.topRows(sv), lw.k.topRows(sv),
-                                 lw.v_.topRows(sv));
+      if (sv > 0)
+        video_[l].attention_inputs(lw.v, ws.xv[l], ws.e0_v, ws.tt_v, &ws.rope_v, lw.q.topRows(sv), lw.k.topRows(sv),
+                                   lw.v_.topRows(sv));
       action_[l].attention_inputs(lw.a, ws.xa[l], ws.e0_a, ws.tt_a, &ws.rope_a, lw.q.bottomRows(ta),
                                   lw.k.bottomRows(ta), lw.v_.bottomRows(ta));
       core_.forward(lw.att, lw.q, lw.k, lw.v_, mask, lw.o);
-      video_[l].finish(lw.v, ws.xv[l], lw.o.topRows(sv), ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
+      if (sv > 0) video_[l].finish(lw.v, ws.xv[l], lw.o.topRows(sv), ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
       action_[l].finish(lw.a, ws.xa[l], lw.o.bottomRows(ta), ws.tt_a, ws.ctx_a, ws.xa[l + 1]);
     }
-    head_v_.forward(ws.head_v, ws.xv.back(), ws.e_v, ws.tt_v, v_video);
+    if (sv > 0) head_v_.forward(ws.head_v, ws.xv.back(), ws.e_v, ws.tt_v, v_video);
     act_out_.forward(ws.act_out, ws.xa.back(), v_action);
   }
 
@@ -415,6 +459,7 @@ class mot {
 
   // Video buffers for 2·Sv tokens; the RoPE table is the clip's repeated for the second branch.
   void prepare_video_doubled(workspace& ws, const video_grid& g) const {
+    ws.tt_v_rows = 2 * g.tokens();
     if (ws.layers.size() != video_.size()) ws.layers.resize(video_.size());
     if (ws.xv.size() != video_.size() + 1) ws.xv.resize(video_.size() + 1);
     for (auto& m : ws.xv) nn::ensure_shape(m, 2 * g.tokens(), cfg_.video_dim);
@@ -464,7 +509,8 @@ class mot {
 
   void prepare(workspace& ws, const video_grid& g, index_t ta) const {
     prepare_action(ws, ta);
-    prepare_video(ws, g);
+    ws.tt_v_rows = g.tokens();
+    if (g.tokens() > 0) prepare_video(ws, g);  // no video: its buffers stay as they are (no reallocation)
   }
 
   void prepare_video(workspace& ws, const video_grid& g) const {
@@ -478,8 +524,8 @@ class mot {
     }
   }
 
-  /// ctx = [text; Linear(proprio)] → per-expert context MLPs.
-  void embed_context(workspace& ws, cref<Scalar> text, cref<Scalar> proprio) const {
+  /// ctx = [text; Linear(proprio)] → per-expert context MLPs (the video expert's only with `video`).
+  void embed_context(workspace& ws, cref<Scalar> text, cref<Scalar> proprio, bool video = true) const {
     nn::check_cols(text, cfg_.text_dim, "mot text");
     nn::check_shape(proprio, 1, cfg_.proprio_dim, "mot proprio");
     const index_t lc = text.rows() + 1;
@@ -488,7 +534,7 @@ class mot {
     nn::ensure_shape(ws.ctx_a, lc, cfg_.action_dim);
     ws.ctx.topRows(lc - 1) = text;
     proprio_.forward(ws.proprio, proprio, ws.ctx.bottomRows(1));
-    text_v_.forward(ws.text_v, ws.ctx, ws.ctx_v);
+    if (video) text_v_.forward(ws.text_v, ws.ctx, ws.ctx_v);
     text_a_.forward(ws.text_a, ws.ctx, ws.ctx_a);
   }
 
@@ -496,9 +542,11 @@ class mot {
   void time_rows(workspace& ws, const video_grid& g, double t_video, index_t ta, double t_action) const {
     nn::ensure_size(ws.t_v, 2);
     ws.t_v << 0.0, t_video;
-    nn::ensure_size(ws.tt_v, g.tokens());
-    ws.tt_v.setOnes();
-    ws.tt_v.head(g.tokens_per_frame()).setZero();
+    if (g.tokens() > 0) {  // no video: tt_v is not read
+      nn::ensure_size(ws.tt_v, g.tokens());
+      ws.tt_v.setOnes();
+      ws.tt_v.head(g.tokens_per_frame()).setZero();
+    }
     nn::ensure_size(ws.t_a, 1);
     ws.t_a(0) = t_action;
     nn::ensure_size(ws.tt_a, ta);
@@ -510,6 +558,7 @@ class mot {
   }
 
   mot_config cfg_;
+  std::vector<nn::parameter<Scalar>*> video_params_, action_params_;
   nn::linear<Scalar> patch_, act_in_, act_out_, proprio_;
   nn::feed_forward<Scalar> text_v_, text_a_;
   nn::time_embedder<Scalar> time_v_, time_a_;

@@ -24,7 +24,7 @@ namespace wbwam::model {
 
 /// The teacher-forcing option of the training step (training_config::teacher_forcing).
 struct teacher_forcing_config {
-  bool enabled = false;       ///< off: the plain MoT step of the network issue, bit for bit
+  bool enabled = true;        ///< on: the released configuration; off = training_config::legacy_joint()
   double p_noise_cond = 0.5;  ///< P(the conditioning branch is noised | has video), WB-WAM `video_cond_noise_prob`
 };
 

@@ -51,6 +51,8 @@ struct adamw_config {
 ///   m ← β₁m + (1 − β₁)g,  v ← β₂v + (1 − β₂)g²
 ///   θ ← θ − lr · (m / (1 − β₁ᵗ)) / (sqrt(v / (1 − β₂ᵗ)) + ε)
 /// The moments are allocated at construction (one per registry entry); `step` never allocates.
+/// Parameters that are `frozen` or `idle` (nn/parameters.hpp) are skipped entirely — no decay, no
+/// moment update — as PyTorch's AdamW skips parameters whose `grad` is None.
 template <class Scalar>
 class adamw {
  public:
@@ -86,6 +88,7 @@ class adamw {
       auto& p = reg[i];
       WBWAM_CHECK(p.value.rows() == m_[i].rows() && p.value.cols() == m_[i].cols(), "adamw::step: parameter '", p.name,
                   "' changed shape");
+      if (p.frozen || p.idle) continue;
       const bool decay = cfg_.weight_decay > 0 && (!cfg_.decay_only_matrices || p.ndim() >= 2);
       const auto keep = static_cast<Scalar>(decay ? 1.0 - lr * cfg_.weight_decay : 1.0);
       m_[i] = b1 * m_[i] + (Scalar(1) - b1) * p.grad;
@@ -101,11 +104,12 @@ class adamw {
   long t_ = 0;
 };
 
-/// The global gradient norm ‖g‖ = sqrt(Σ_params Σ g²) (accumulated in double).
+/// The global gradient norm ‖g‖ = sqrt(Σ_params Σ g²) (accumulated in double; frozen parameters excluded).
 template <class Scalar>
 double grad_global_norm(const parameter_registry<Scalar>& reg) {
   double sq = 0;
-  for (const auto& p : reg) sq += static_cast<double>(p.grad.squaredNorm());
+  for (const auto& p : reg)
+    if (!p.frozen) sq += static_cast<double>(p.grad.squaredNorm());
   return std::sqrt(sq);
 }
 
@@ -119,7 +123,8 @@ double clip_grad_norm(parameter_registry<Scalar>& reg, double max_norm) {
               " (expected finite: a gradient holds NaN or inf)");
   if (norm > max_norm) {
     const auto c = static_cast<Scalar>(max_norm / (norm + 1e-6));
-    for (auto& p : reg) p.grad *= c;
+    for (auto& p : reg)
+      if (!p.frozen) p.grad *= c;
   }
   return norm;
 }

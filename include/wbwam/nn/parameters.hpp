@@ -5,8 +5,11 @@
 
 #include <cmath>
 #include <deque>
+#include <initializer_list>
 #include <map>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "wbwam/core/random.hpp"
@@ -22,6 +25,13 @@ struct parameter {
   std::vector<index_t> shape;
   matrix<Scalar> value;
   matrix<Scalar> grad;
+  /// Frozen (PyTorch `requires_grad = False`; set by `freeze`): the MoT training step leaves its
+  /// gradient at zero, and adamw::step and clip_grad_norm leave it alone (no update, no decay, no moments).
+  bool frozen = false;
+  /// No gradient reached it since the last zero_grad (PyTorch: `grad is None`): adamw::step skips it
+  /// (no decay, no moment update). Set by the code that knows a whole group went unused — the MoT
+  /// training step for the video expert on a batch without video; zero_grad clears it.
+  bool idle = false;
 
   index_t numel() const { return value.size(); }
   index_t ndim() const { return static_cast<index_t>(shape.size()); }
@@ -66,8 +76,8 @@ class parameter_registry {
       WBWAM_CHECK(d >= 0, "parameter_registry::add: '", name, "' expected non-negative extents, got ",
                   shape_string(shape));
     const auto [rows, cols] = storage_shape(shape);
-    params_.push_back(
-        parameter<Scalar>{name, std::move(shape), matrix<Scalar>::Zero(rows, cols), matrix<Scalar>::Zero(rows, cols)});
+    params_.push_back(parameter<Scalar>{name, std::move(shape), matrix<Scalar>::Zero(rows, cols),
+                                        matrix<Scalar>::Zero(rows, cols), false, false});
     index_.emplace(name, params_.size() - 1);
     return params_.back();
   }
@@ -77,9 +87,12 @@ class parameter_registry {
   parameter<Scalar>& get(const std::string& name) { return params_[lookup(name)]; }
   const parameter<Scalar>& get(const std::string& name) const { return params_[lookup(name)]; }
 
-  /// Set every gradient to zero (modules accumulate into gradients).
+  /// Set every gradient to zero (modules accumulate into gradients) and clear the `idle` flags.
   void zero_grad() {
-    for (auto& p : params_) p.grad.setZero();
+    for (auto& p : params_) {
+      p.grad.setZero();
+      p.idle = false;
+    }
   }
 
   std::size_t size() const { return params_.size(); }
@@ -107,6 +120,62 @@ class parameter_registry {
   std::deque<parameter<Scalar>> params_;
   std::map<std::string, std::size_t> index_;
 };
+
+/// Whether parameter `name` matches `pattern`: '*' matches any run of characters (dots included),
+/// every other character itself, and a pattern also names the module subtree below it — "video"
+/// matches "video" and "video.blocks.0.ffn.0.weight", but not "video_head.weight";
+/// "action.blocks.*.ffn" matches every action block's FFN parameters.
+inline bool parameter_name_matches(std::string_view pattern, std::string_view name) {
+  // Iterative glob with one back-tracking point (the last '*'), then the subtree rule.
+  auto glob = [](std::string_view p, std::string_view n, bool subtree) {
+    std::size_t i = 0, j = 0, star = std::string_view::npos, mark = 0;
+    while (j < n.size()) {
+      if (i < p.size() && p[i] == '*') {
+        star = i++;
+        mark = j;
+      } else if (i < p.size() && p[i] == n[j]) {
+        ++i;
+        ++j;
+      } else if (i == p.size() && subtree && n[j] == '.') {
+        return true;  // the pattern matched a module prefix of the name
+      } else if (star != std::string_view::npos) {
+        i = star + 1;
+        j = ++mark;
+      } else {
+        return false;
+      }
+    }
+    while (i < p.size() && p[i] == '*') ++i;
+    return i == p.size();
+  };
+  return glob(pattern, name, true);
+}
+
+/// Freezes (or, with `frozen = false`, unfreezes) every parameter whose name matches one of
+/// `patterns` (parameter_name_matches). Returns how many parameters matched. A pattern that matches
+/// no parameter throws wbwam::error (a misspelt name must not silently freeze nothing).
+template <class Scalar>
+std::size_t freeze(parameter_registry<Scalar>& reg, std::span<const std::string> patterns, bool frozen = true) {
+  for (const auto& pattern : patterns) {
+    WBWAM_CHECK(!pattern.empty(), "freeze: expected non-empty name patterns");
+    bool hit = false;
+    for (const auto& p : reg) hit = hit || parameter_name_matches(pattern, p.name);
+    WBWAM_CHECK(hit, "freeze: the pattern '", pattern, "' matches none of the ", reg.size(), " parameters");
+  }
+  std::size_t n = 0;
+  for (auto& p : reg) {
+    bool hit = false;
+    for (const auto& pattern : patterns) hit = hit || parameter_name_matches(pattern, p.name);
+    if (!hit) continue;
+    p.frozen = frozen;
+    ++n;
+  }
+  return n;
+}
+template <class Scalar>
+std::size_t freeze(parameter_registry<Scalar>& reg, std::initializer_list<std::string> patterns, bool frozen = true) {
+  return freeze(reg, std::span<const std::string>(patterns.begin(), patterns.size()), frozen);
+}
 
 // --- initialisers (randomness only through wbwam::pcg32-style generators) ------------------------
 
