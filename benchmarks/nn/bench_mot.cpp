@@ -53,7 +53,8 @@ static void BM_mot_training_step_batch16(benchmark::State& state) {
   for (auto _ : state) {
     f.reg.zero_grad();
     const auto loss =
-        mot_training_step(f.net, ws, std::span<const training_sample<float>>(batch), sampler, sampler, weight, g);
+        mot_training_step(f.net, ws, std::span<const training_sample<float>>(batch), sampler, sampler, weight, g,
+                          training_config::legacy_joint());  // the plain step bench_mot_torch.py mirrors
     nn::clip_grad_norm(f.reg, 1.0);
     opt.step(f.reg, 1e-4);
     benchmark::DoNotOptimize(loss.total);

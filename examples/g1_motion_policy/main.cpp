@@ -342,7 +342,7 @@ int run(const options& o) {
 
   // 4. The network and the training loop.
   model::mot_config cfg;
-  cfg.video_dim = 16;  // the video expert only sees the 2-token dummy grid (no video in these sources)
+  cfg.video_dim = 16;  // the video expert never runs (no video in these sources); kept small
   cfg.video_ffn = 32;
   cfg.action_dim = o.action_dim;
   cfg.action_ffn = 4 * o.action_dim;
@@ -363,20 +363,15 @@ int run(const options& o) {
               long(cfg.layers), long(cfg.action_dim), long(cfg.action_ffn), long(cfg.heads), long(cfg.head_dim),
               long(cfg.text_dim), n_params);
 
-  // No video in these sources (has_video = false): the step still wants a >= 2-frame latent grid, so
-  // every sample carries the smallest dummy one (2 frames of 1 x 1 tokens, zeros); it gets no loss
-  // and the actions never attend to it.
-  const model::video_grid dummy_grid{2, 1, 1};
-  const mat dummy_video = mat::Zero(dummy_grid.tokens(), cfg.latent_channels);
+  // No video in these sources (has_video = false): every sample takes an empty video, and the MoT
+  // runs its actions alone (zero video tokens); the video expert is never reached, so the step marks
+  // it idle and AdamW neither decays nor moves it.
+  const mat no_video(0, cfg.latent_channels);
   const fk_loss_model<robot> fk_model(robot{}, action_norm, fk_loss_parameters{});
-  fk_loss_data<robot> fk_data(fk_model, 1, horizon);
   std::vector<sample_slot> slots(static_cast<std::size_t>(o.batch));
   std::vector<model::training_sample<Scalar>> batch;
   std::vector<nn::cref<Scalar>> targets;
-  model::training_fk_term<robot, Scalar> fk;
-  fk.loss = &fk_model;
-  fk.data = &fk_data;
-  fk.lambda = o.lambda_fk;
+  model::training_fk_term<robot, Scalar> fk(fk_model, o.lambda_fk);  // owns a copy and its workspace
   const shifted_uniform_sampler sampler(5.0);
   const gaussian_bump_weight weight(5.0);
   model::training_workspace<Scalar> ws;
@@ -410,18 +405,20 @@ int run(const options& o) {
       const auto pick = std::min(train.size() - 1, static_cast<std::size_t>(uniform01(g_data) * double(train.size())));
       const window& w = train[pick];
       fill_slot(s, w);
-      batch.push_back({dummy_video, dummy_grid, false, s.action, mask, clips[w.clip].text, s.proprio});
+      batch.push_back({no_video, {}, false, s.action, mask, clips[w.clip].text, s.proprio});
       targets.emplace_back(s.target);
     }
-    fk.targets = targets;
     reg.zero_grad();
     model::training_result r;
-    if (o.lambda_fk > 0)
+    if (o.lambda_fk > 0) {
+      fk.set_targets(targets);  // this step's FK targets
       r = model::mot_training_step(net, ws, std::span<const model::training_sample<Scalar>>(batch), sampler, sampler,
                                    weight, g_flow, model::training_config{}, fk);
+    } else {
     else
       r = model::mot_training_step(net, ws, std::span<const model::training_sample<Scalar>>(batch), sampler, sampler,
                                    weight, g_flow);
+    }
     const double gnorm = nn::clip_grad_norm(reg, o.clip);
     opt.step(reg, lr(step));
     avg_action += r.action;
@@ -446,7 +443,9 @@ int run(const options& o) {
   iopt.action_shift = 5.0;
   iopt.seed = 42;  // reference deploy.yaml: the same fixed noise on every call
   model::inference_result<Scalar> out;
-  const mat frame0 = dummy_video.topRows(1);
+  // The no_video inference mode reads neither the frame nor the grid: the smallest ones.
+  const model::video_grid dummy_grid{2, 1, 1};
+  const mat frame0 = mat::Zero(1, cfg.latent_channels);
   const robot g1{};
   robot::data_type fk_pred(g1), fk_true(g1), fk_hold(g1);
   error_sums model_err, hold_err, seen_model_err, seen_hold_err;

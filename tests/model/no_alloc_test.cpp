@@ -59,9 +59,9 @@ TEST(MotNoAlloc, TrainingStepAndCachedDenoiseAfterWarmup) {
     text.push_back(random(g, 3, cfg.text_dim));
     proprio.push_back(random(g, 1, cfg.proprio_dim));
   }
-  const matrix<float> none(0, cfg.action_channels);
+  const matrix<float> none(0, cfg.action_channels), no_video(0, cfg.latent_channels);
   std::vector<training_sample<float>> batch{{video[0], grid, true, action[0], none, text[0], proprio[0]},
-                                            {video[1], grid, false, action[1], none, text[1], proprio[1]}};
+                                            {no_video, {}, false, action[1], none, text[1], proprio[1]}};
   nn::adamw<float> opt(reg);
   training_workspace<float> ws;
   const shifted_uniform_sampler sampler(5.0);
@@ -74,6 +74,17 @@ TEST(MotNoAlloc, TrainingStepAndCachedDenoiseAfterWarmup) {
   };
   step();
   EXPECT_NO_THROW(without_malloc(step));
+  // The masked-mean strategy, the text gradient and the plain (legacy) step: no allocation either.
+  training_config tc = training_config::legacy_joint();
+  tc.text_gradient = true;
+  auto step2 = [&] {
+    reg.zero_grad();
+    (void)mot_training_step(net, ws, std::span<const training_sample<float>>(batch), sampler, sampler, weight, g, tc,
+                            default_training_path<float>{}, masked_mean_masking{});
+    opt.step(reg, 1e-3);
+  };
+  step2();
+  EXPECT_NO_THROW(without_malloc(step2));
 
   typename mot<float>::workspace wp, wa;
   action_cache<float> cache;

@@ -30,16 +30,19 @@ struct batch_data {
     }
     mask[2].rightCols(1).setZero();   // a padded action dim
     mask[2].bottomRows(1).setZero();  // a padded time step
-    for (int b = 0; b < 3; ++b)
+    for (int b = 0; b < 3; ++b)  // sample 1 has no video: an empty one, and no grid
       samples.push_back(training_sample<Scalar>{
-          video[b], grid, b != 1, action[b], b == 2 ? nn::cref<Scalar>(mask[b]) : nn::cref<Scalar>(mask[b].topRows(0)),
-          text[b], proprio[b]});
+          b != 1 ? nn::cref<Scalar>(video[b]) : nn::cref<Scalar>(video[b].topRows(0)), b != 1 ? grid : video_grid{},
+          b != 1, action[b], b == 2 ? nn::cref<Scalar>(mask[b]) : nn::cref<Scalar>(mask[b].topRows(0)), text[b],
+          proprio[b]});
   }
 };
 
 }  // namespace
 
+// The plain joint step (training_config::legacy_joint()), replayed by hand; with exact and bf16 timesteps.
 TEST(TrainingStep, LossMatchesIndependentRecomputation) {
+ for (const auto precision : {timestep_precision::exact, timestep_precision::bfloat16}) {
   nn::parameter_registry<double> reg;
   const auto cfg = test::tiny_mot_config();
   mot<double> net(reg, cfg);
@@ -53,8 +56,14 @@ TEST(TrainingStep, LossMatchesIndependentRecomputation) {
   training_workspace<double> ws;
   pcg32 draws(91);
   reg.zero_grad();
+  auto tc = training_config::legacy_joint();
+  tc.timesteps = precision;
   const auto loss = mot_training_step(net, ws, std::span<const training_sample<double>>(data.samples), sampler, sampler,
-                                      weight, draws);
+                                      weight, draws, tc);
+  auto t_of = [&](double sigma) {
+    const double t = 1000 * sigma;
+    return precision == timestep_precision::exact ? t : round_to_bfloat16(t);
+  };
 
   // Replay the documented draw order by hand and evaluate the formula with plain forwards.
   pcg32 r(91);
@@ -65,19 +74,23 @@ TEST(TrainingStep, LossMatchesIndependentRecomputation) {
     const double sig_v = sampler.sample(r).value(), sig_a = sampler.sample(r).value();
     auto access = action_video_access::none;
     if (s.has_video) access = uniform01(r) < 0.5 ? action_video_access::all : action_video_access::first_frame;
-    mat ev(8, 3), ea(3, 4);
+    mat ev(s.has_video ? 8 : 0, 3), ea(3, 4);  // no ε_v without video
     for (index_t i = 0; i < ev.size(); ++i) ev.data()[i] = standard_normal(r);
     for (index_t i = 0; i < ea.size(); ++i) ea.data()[i] = standard_normal(r);
-    mat yv = (1 - sig_v) * data.video[b] + sig_v * ev;
-    yv.topRows(4) = data.video[b].topRows(4);
+    mat yv = mat::Zero(0, 3);
+    if (s.has_video) {
+      yv = (1 - sig_v) * data.video[b] + sig_v * ev;
+      yv.topRows(4) = data.video[b].topRows(4);
+    }
     mat ya = (1 - sig_a) * data.action[b] + sig_a * ea, ua = ea - data.action[b];
     if (b == 2) {
       ya.array() *= data.mask[b].array();
       ua.array() *= data.mask[b].array();
     }
-    const mask_matrix m = make_joint_mask(grid, 3, access);
-    mat vv(8, 3), va(3, 4);
-    net.forward(fw, mot_inputs<double>{yv, grid, 1000 * sig_v, ya, 1000 * sig_a, data.text[b], data.proprio[b], &m}, vv,
+    const video_grid gb = s.has_video ? grid : video_grid{};  // no video: the actions alone
+    const mask_matrix m = make_joint_mask(gb, 3, access);
+    mat vv(yv.rows(), 3), va(3, 4);
+    net.forward(fw, mot_inputs<double>{yv, gb, t_of(sig_v), ya, t_of(sig_a), data.text[b], data.proprio[b], &m}, vv,
                 va);
     if (s.has_video) {
       const mat uv = ev - data.video[b];
@@ -89,6 +102,8 @@ TEST(TrainingStep, LossMatchesIndependentRecomputation) {
   EXPECT_NEAR(loss.action, la, 1e-12 * std::max(1.0, la));
   EXPECT_NEAR(loss.total, lv + la, 1e-12 * std::max(1.0, lv + la));
   EXPECT_GT(loss.video, 0.0);
+  EXPECT_TRUE(draws == r) << "the documented number of draws";
+ }
 }
 
 TEST(TrainingStep, GradientsMatchCentralDifferences) {
@@ -102,7 +117,7 @@ TEST(TrainingStep, GradientsMatchCentralDifferences) {
   const shifted_uniform_sampler sampler(5.0);
   const gaussian_bump_weight weight(5.0);
   training_workspace<double> ws;
-  training_config tc;
+  training_config tc = training_config::legacy_joint();  // the plain step (tests/model_teacher_forcing: the default)
   tc.lambda_video = 0.7;
   tc.lambda_action = 1.3;
   auto loss = [&] {

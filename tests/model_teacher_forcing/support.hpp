@@ -88,9 +88,10 @@ struct setup {
       mask[3].rightCols(1).setZero();
       mask[3].bottomRows(1).setZero();
     }
-    for (std::size_t b = 0; b < n; ++b)
+    for (std::size_t b = 0; b < n; ++b)  // a sample without video takes no latents (and no grid)
       samples.push_back(training_sample<Scalar>{
-          video[b], grid, has_video[b], action[b],
+          has_video[b] ? nn::cref<Scalar>(video[b]) : nn::cref<Scalar>(video[b].topRows(0)),
+          has_video[b] ? grid : video_grid{}, has_video[b], action[b],
           b == 3 ? nn::cref<Scalar>(mask[b]) : nn::cref<Scalar>(mask[b].topRows(0)), text[b], proprio[b]});
   }
   index_t sv() const { return grid.tokens(); }

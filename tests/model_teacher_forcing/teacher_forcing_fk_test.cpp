@@ -33,8 +33,7 @@ struct fixture {
   std::vector<training_sample<double>> samples;
   std::vector<nn::cref<double>> targets;
   fk_loss_model<robot> loss{robot{}, test::random_q01_q99_normalizer(g, A)};
-  fk_loss_data<robot> data{loss, 3, T};
-  training_fk_term<robot, double> fk;
+  training_fk_term<robot, double> fk{loss};
   const shifted_uniform_sampler sampler{5.0};
   const gaussian_bump_weight weight{5.0};
   training_workspace<double> ws;
@@ -52,17 +51,16 @@ struct fixture {
       target.push_back(test::random_matrix(g, T, J, 0.3));
     }
     for (int b = 0; b < 3; ++b) {
-      samples.push_back(
-          training_sample<double>{video[b], grid, b != 1, action[b], action[b].topRows(0), text[b], proprio[b]});
+      samples.push_back(training_sample<double>{b != 1 ? nn::cref<double>(video[b]) : nn::cref<double>(video[b].topRows(0)),
+                                                b != 1 ? grid : video_grid{}, b != 1, action[b], action[b].topRows(0),
+                                                text[b], proprio[b]});
       targets.emplace_back(target[b]);
     }
-    fk.loss = &loss;
-    fk.data = &data;
-    fk.targets = targets;
   }
   std::span<const training_sample<double>> batch() const { return samples; }
   training_result step_fk(const training_config& tc) {
     pcg32 draws(seed);
+    fk.set_targets(targets);
     return mot_training_step(net, ws, batch(), sampler, sampler, weight, draws, tc, fk);
   }
   training_result step_plain(const training_config& tc) {
@@ -95,7 +93,7 @@ TEST(TeacherForcingFk, FkTermLeavesDrawsAndFlowLossesAlone) {
   const auto plain = f.step_plain(tc);
   const std::vector<sample_draws> d_plain(plain.draws.begin(), plain.draws.end());
   const auto g_plain = f.grads();
-  f.fk.lambda = 0.0;
+  f.fk.set_lambda(0.0);
   f.reg.zero_grad();
   const auto off = f.step_fk(tc);
   EXPECT_EQ(off.total, plain.total);
@@ -103,7 +101,7 @@ TEST(TeacherForcingFk, FkTermLeavesDrawsAndFlowLossesAlone) {
   const auto g_off = f.grads();
   for (std::size_t i = 0; i < g_off.size(); ++i)
     EXPECT_TRUE(test::tf::bit_equal(g_off[i], g_plain[i])) << f.reg[i].name;
-  f.fk.lambda = 2.0;
+  f.fk.set_lambda(2.0);
   f.reg.zero_grad();
   const auto on = f.step_fk(tc);
   EXPECT_EQ(on.video, plain.video);
@@ -122,10 +120,10 @@ TEST(TeacherForcingFk, TotalGradientMatchesCentralDifferences) {
   tc.lambda_video = 0.7;
   tc.lambda_action = 1.3;
   f.pick_seed(tc);
-  f.fk.lambda = 40.0;  // large enough that the FK part dominates the action gradient
+  f.fk.set_lambda(40.0);  // large enough that the FK part dominates the action gradient
   f.reg.zero_grad();
   const auto l = f.step_fk(tc);
-  ASSERT_GT(f.fk.lambda * l.fk, 0.1 * tc.lambda_action * l.action) << "the FK term is too small to be tested";
+  ASSERT_GT(f.fk.lambda() * l.fk, 0.1 * tc.lambda_action * l.action) << "the FK term is too small to be tested";
   const auto analytic = f.grads();
   pcg32 pick(8);
   for (std::size_t i = 0; i < f.reg.size(); ++i) {

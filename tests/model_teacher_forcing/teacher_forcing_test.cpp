@@ -23,9 +23,13 @@ using test::mat;
 
 namespace {
 
+// Teacher forcing off (training_config::legacy_joint(), the linear path and the reference masking)
+// is the step before teacher forcing, bit for bit. (A batch with video: a sample without video no
+// longer draws ε_v nor runs video tokens, so the frozen step's draws differ there; those samples are
+// checked against a recomputation below.)
 template <class Scalar>
 void expect_off_equals_previous_step() {
-  setup<Scalar> s({true, false, true, true});
+  setup<Scalar> s({true, true, true, true});
   training_config off_explicit;
   off_explicit.lambda_video = 0.7;
   off_explicit.lambda_action = 1.3;
@@ -57,21 +61,34 @@ void expect_off_equals_previous_step() {
         EXPECT_FALSE(d.cond_noised);
         EXPECT_EQ(d.sigma_cond, 0.0);
       }
-      EXPECT_EQ(now.draws[1].access, action_video_access::none);
     }
-    // The default configuration (λ = 1) too.
+    // The named preset with λ = 1, with the default policies and with them spelt out.
     s.reg.zero_grad();
-    pcg32 g1(seed), g2(seed);
+    pcg32 g1(seed), g2(seed), g3(seed);
     const auto a = test::legacy::mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples),
                                                    s.sampler, s.sampler, s.weight, g1);
     const auto ga = s.grads();
     s.reg.zero_grad();
     const auto b = mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples), s.sampler,
-                                     s.sampler, s.weight, g2);
+                                     s.sampler, s.weight, g2, training_config::legacy_joint());
     EXPECT_EQ(a.total, b.total);
     const auto gb = s.grads();
     for (std::size_t i = 0; i < ga.size(); ++i) EXPECT_TRUE(bit_equal(ga[i], gb[i])) << s.reg[i].name;
+    s.reg.zero_grad();
+    const auto c = mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples), s.sampler,
+                                     s.sampler, s.weight, g3, training_config::legacy_joint(),
+                                     linear_path<eigen_backend<Scalar>>{}, reference_masking{});
+    EXPECT_EQ(a.total, c.total);
+    const auto gc = s.grads();
+    for (std::size_t i = 0; i < ga.size(); ++i) EXPECT_TRUE(bit_equal(ga[i], gc[i])) << s.reg[i].name;
   }
+  // The defaults are the released configuration: teacher forcing on, p_noise_cond 0.5, p_all_video 0.5.
+  const training_config d;
+  EXPECT_TRUE(d.teacher_forcing.enabled);
+  EXPECT_EQ(d.teacher_forcing.p_noise_cond, 0.5);
+  EXPECT_EQ(d.p_all_video, 0.5);
+  EXPECT_FALSE(training_config::legacy_joint().teacher_forcing.enabled);
+  EXPECT_TRUE(training_config::wbwam_optional_idm().teacher_forcing.enabled);
 }
 
 /// The draws of one sample, replayed by hand in the documented order.
@@ -116,7 +133,7 @@ TEST(TeacherForcing, LossMatchesAnIndependentRecomputation) {
         d.noised = uniform01(r) < 0.5;
         if (d.noised) d.sigma_c = s.sampler.sample(r).value();
       }
-      d.eps_v = normals(r, sv, 3);
+      if (smp.has_video) d.eps_v = normals(r, sv, 3);  // no ε_v without video
       d.eps_a = normals(r, ta, 4);
       if (d.noised) d.eps_c = normals(r, sv, 3);
       // The recorded draws are the replayed ones.
@@ -130,14 +147,25 @@ TEST(TeacherForcing, LossMatchesAnIndependentRecomputation) {
       if (smp.has_video) ++seen[d.access == action_video_access::all][d.noised];
 
       const mat& x0 = s.video[b];
-      mat yv = (1 - d.sigma_v) * x0 + d.sigma_v * d.eps_v;
-      yv.topRows(f0) = x0.topRows(f0);
-      const mat uv = d.eps_v - x0;
       mat ya = (1 - d.sigma_a) * s.action[b] + d.sigma_a * d.eps_a, ua = d.eps_a - s.action[b];
       if (b == 3) {
         ya.array() *= s.mask[b].array();
         ua.array() *= s.mask[b].array();
       }
+      if (!smp.has_video) {
+        // No video: the MoT on the actions alone (zero video tokens).
+        const auto m0 = make_joint_mask(video_grid{}, ta, action_video_access::none);
+        mat none(0, 3), va(ta, 4);
+        s.net.forward(fw,
+                      mot_inputs<double>{none, video_grid{}, 1000 * d.sigma_v, ya, 1000 * d.sigma_a, s.text[b],
+                                         s.proprio[b], &m0},
+                      none, va);
+        la += s.weight(sigma_time(d.sigma_a)) * (va - ua).squaredNorm() / double(ta * 4) / 4.0;
+        continue;
+      }
+      mat yv = (1 - d.sigma_v) * x0 + d.sigma_v * d.eps_v;
+      yv.topRows(f0) = x0.topRows(f0);
+      const mat uv = d.eps_v - x0;
       mat cond = x0;
       if (d.noised)
         cond.bottomRows(sv - f0) = (1 - d.sigma_c) * x0.bottomRows(sv - f0) + d.sigma_c * d.eps_c.bottomRows(sv - f0);
@@ -240,7 +268,7 @@ TEST(TeacherForcing, NoisyBranchNeverReachesTheActions) {
         const auto base = s.step_seed(seed, tc);
         const auto d0 = base.draws[0];
         const auto g0 = s.grads();
-        const mat yv0 = s.ws.yv, ya0 = s.ws.ya, c0 = s.ws.cond;
+        const mat yv0 = s.ws.samples[0].yv, ya0 = s.ws.ya, c0 = s.ws.samples[0].cond;
         // Splice ε_v.
         s.reg.zero_grad();
         spliced_generator gv{pcg32(seed), pcg32(seed + 1000), at.eps_v, at.eps_a};
@@ -250,9 +278,9 @@ TEST(TeacherForcing, NoisyBranchNeverReachesTheActions) {
         ASSERT_EQ(d1.cond_noised, d0.cond_noised);
         ASSERT_EQ(d1.sigma_cond, d0.sigma_cond);
         ASSERT_EQ(d1.sigma_video, d0.sigma_video);
-        EXPECT_TRUE(bit_equal(s.ws.yv.topRows(f0).eval(), yv0.topRows(f0).eval()));
-        EXPECT_GT((s.ws.yv - yv0).cwiseAbs().maxCoeff(), 1e-3) << "the noisy branch changed";
-        EXPECT_TRUE(bit_equal(s.ws.cond, c0)) << "the conditioning branch did not";
+        EXPECT_TRUE(bit_equal(s.ws.samples[0].yv.topRows(f0).eval(), yv0.topRows(f0).eval()));
+        EXPECT_GT((s.ws.samples[0].yv - yv0).cwiseAbs().maxCoeff(), 1e-3) << "the noisy branch changed";
+        EXPECT_TRUE(bit_equal(s.ws.samples[0].cond, c0)) << "the conditioning branch did not";
         EXPECT_TRUE(bit_equal(s.ws.ya, ya0));
         EXPECT_EQ(pv.action, base.action);
         EXPECT_GT(std::abs(pv.video - base.video), 1e-9 * base.video);
@@ -265,8 +293,8 @@ TEST(TeacherForcing, NoisyBranchNeverReachesTheActions) {
         s.reg.zero_grad();
         spliced_generator gc{pcg32(seed), pcg32(seed + 2000), at.eps_c, at.end};
         const auto pc = s.step(gc, tc);
-        EXPECT_TRUE(bit_equal(s.ws.yv, yv0));
-        EXPECT_GT((s.ws.cond - c0).cwiseAbs().maxCoeff(), 1e-3);
+        EXPECT_TRUE(bit_equal(s.ws.samples[0].yv, yv0));
+        EXPECT_GT((s.ws.samples[0].cond - c0).cwiseAbs().maxCoeff(), 1e-3);
         EXPECT_EQ(pc.video, base.video);
         if (access == action_video_access::all) {
           EXPECT_GT(std::abs(pc.action - base.action), 1e-9 * base.action) << "the actions read the branch";
@@ -290,9 +318,9 @@ TEST(TeacherForcing, ConditioningFrameZeroIsTheCleanLatent) {
       const auto seed = seed_for(s, access, noised, tc);
       const auto r = s.step_seed(seed, tc);
       ASSERT_EQ(r.draws[0].cond_noised, noised);
-      EXPECT_TRUE(bit_equal(s.ws.cond.topRows(f0).eval(), x0.topRows(f0).eval()));
+      EXPECT_TRUE(bit_equal(s.ws.samples[0].cond.topRows(f0).eval(), x0.topRows(f0).eval()));
       if (!noised) {
-        EXPECT_TRUE(bit_equal(s.ws.cond, x0)) << "a clean branch is the clip";
+        EXPECT_TRUE(bit_equal(s.ws.samples[0].cond, x0)) << "a clean branch is the clip";
         EXPECT_EQ(r.draws[0].sigma_cond, 0.0);
         continue;
       }
@@ -303,8 +331,8 @@ TEST(TeacherForcing, ConditioningFrameZeroIsTheCleanLatent) {
       rep.discard(at.eps_c);
       const mat eps_c = normals(rep, sv, 3);
       const mat expect = (1 - sc) * x0 + sc * eps_c;
-      EXPECT_LT((s.ws.cond.bottomRows(sv - f0) - expect.bottomRows(sv - f0)).cwiseAbs().maxCoeff(), 1e-15);
-      EXPECT_GT((s.ws.cond.topRows(f0) - expect.topRows(f0)).cwiseAbs().maxCoeff(), 1e-6)
+      EXPECT_LT((s.ws.samples[0].cond.bottomRows(sv - f0) - expect.bottomRows(sv - f0)).cwiseAbs().maxCoeff(), 1e-15);
+      EXPECT_GT((s.ws.samples[0].cond.topRows(f0) - expect.topRows(f0)).cwiseAbs().maxCoeff(), 1e-6)
           << "frame 0 is not the noised formula";
     }
   }
@@ -360,7 +388,7 @@ TEST(TeacherForcing, FrameZeroOnlySamplesIgnoreLaterConditioningFrames) {
       s.video[0].bottomRows(sv - f0) += test::random_matrix(g, sv - f0, 3, 2.0);
       const auto pert = s.step_seed(seed, tc);
       s.video[0] = saved;
-      EXPECT_GT((s.ws.cond.bottomRows(sv - f0) - saved.bottomRows(sv - f0)).cwiseAbs().maxCoeff(), 1e-3);
+      EXPECT_GT((s.ws.samples[0].cond.bottomRows(sv - f0) - saved.bottomRows(sv - f0)).cwiseAbs().maxCoeff(), 1e-3);
       if (ff) {
         EXPECT_EQ(pert.action, base.action);
       } else {
@@ -373,13 +401,13 @@ TEST(TeacherForcing, FrameZeroOnlySamplesIgnoreLaterConditioningFrames) {
       const auto tc = tf_on();
       const auto seed = seed_for(s, access, true, tc);
       const auto base = s.step_seed(seed, tc);
-      const mat c0 = s.ws.cond;
+      const mat c0 = s.ws.samples[0].cond;
       const draw_layout at(true, sv * 3, s.ta * 4);
       s.reg.zero_grad();
       spliced_generator gc{pcg32(seed), pcg32(seed + 3000), at.eps_c + words_normal * std::uint64_t(f0 * 3), at.end};
       const auto pert = s.step(gc, tc);
-      EXPECT_TRUE(bit_equal(s.ws.cond.topRows(f0).eval(), c0.topRows(f0).eval()));
-      EXPECT_GT((s.ws.cond - c0).cwiseAbs().maxCoeff(), 1e-3);
+      EXPECT_TRUE(bit_equal(s.ws.samples[0].cond.topRows(f0).eval(), c0.topRows(f0).eval()));
+      EXPECT_GT((s.ws.samples[0].cond - c0).cwiseAbs().maxCoeff(), 1e-3);
       if (ff) {
         EXPECT_EQ(pert.action, base.action);
       } else {
@@ -390,8 +418,9 @@ TEST(TeacherForcing, FrameZeroOnlySamplesIgnoreLaterConditioningFrames) {
   }
 }
 
-// (e) Samples without video get neither branch: no teacher-forcing draws (the generator ends where the
-// plain step's does), access none, and their video latents change nothing at all.
+// (e) Samples without video get neither branch: no teacher-forcing draws and no ε_v (the generator
+// ends after σ_v, σ_a, ε_a of each sample), access none, zero video tokens — so teacher forcing on or
+// off gives the same result bit for bit, and their loss equals the MoT on the actions alone.
 TEST(TeacherForcing, SamplesWithoutVideoGetNeitherBranch) {
   setup<double> s({false, false});
   for (std::uint64_t seed : {21u, 22u}) {
@@ -406,23 +435,31 @@ TEST(TeacherForcing, SamplesWithoutVideoGetNeitherBranch) {
       EXPECT_EQ(d.access, action_video_access::none);
     }
     EXPECT_EQ(on.video, 0.0);
+    EXPECT_FALSE(on.video_expert_reached);
     s.reg.zero_grad();
-    pcg32 g_old(seed);
-    const auto old = test::legacy::mot_training_step(s.net, s.ws, std::span<const training_sample<double>>(s.samples),
-                                                     s.sampler, s.sampler, s.weight, g_old);
-    EXPECT_TRUE(g_on == g_old);
-    EXPECT_EQ(on.total, old.total);
-    const auto grads_old = s.grads();
-    for (std::size_t i = 0; i < grads_on.size(); ++i) EXPECT_TRUE(bit_equal(grads_on[i], grads_old[i]));
-    // The video latents are inert.
-    const mat saved = s.video[1];
-    pcg32 g(5);
-    s.video[1] += test::random_matrix(g, s.sv(), 3, 3.0);
-    const auto pert = s.step_seed(seed, tf_on());
-    s.video[1] = saved;
-    EXPECT_EQ(pert.total, on.total);
-    const auto grads_pert = s.grads();
-    for (std::size_t i = 0; i < grads_on.size(); ++i) EXPECT_TRUE(bit_equal(grads_on[i], grads_pert[i]));
+    pcg32 g_off(seed);
+    const auto off = s.step(g_off, training_config::legacy_joint());
+    EXPECT_TRUE(g_on == g_off);
+    EXPECT_EQ(on.total, off.total);
+    const auto grads_off = s.grads();
+    for (std::size_t i = 0; i < grads_on.size(); ++i) EXPECT_TRUE(bit_equal(grads_on[i], grads_off[i]));
+    // The draws and the loss, replayed.
+    pcg32 r(seed);
+    double la = 0;
+    typename mot<double>::workspace fw;
+    for (std::size_t b = 0; b < 2; ++b) {
+      const double sig_v = s.sampler.sample(r).value(), sig_a = s.sampler.sample(r).value();
+      const mat ea = normals(r, s.ta, 4);
+      const mat ya = (1 - sig_a) * s.action[b] + sig_a * ea, ua = ea - s.action[b];
+      const auto m0 = make_joint_mask(video_grid{}, s.ta, action_video_access::none);
+      mat none(0, 3), va(s.ta, 4);
+      s.net.forward(
+          fw, mot_inputs<double>{none, video_grid{}, 1000 * sig_v, ya, 1000 * sig_a, s.text[b], s.proprio[b], &m0},
+          none, va);
+      la += s.weight(sigma_time(sig_a)) * (va - ua).squaredNorm() / double(s.ta * 4) / 2.0;
+    }
+    EXPECT_TRUE(r == g_on) << "σ_v, σ_a and ε_a per sample, nothing else";
+    EXPECT_NEAR(on.action, la, 1e-12 * la);
   }
 }
 

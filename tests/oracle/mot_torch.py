@@ -7,9 +7,13 @@ Usage: mot_torch.py WEIGHTS INPUTS OUTPUTS GRADS
 
   WEIGHTS  safetensors with the MoT parameters (wbwam names, F32 or F64)
   INPUTS   safetensors with the batch: "cfg" [heads, head_dim, F, H, W, B, freq_dim], "lambda" [2],
-           "eps" [1], "theta" [1] and per sample b: "b<b>.{video, action, action_mask, text,
-           proprio, eps_v, eps_a, mask}" and "b<b>.scalars" [sigma_v, sigma_a, w_v, w_a, has_video]
-  OUTPUTS  written: "loss" [3] (total, video, action), "b<b>.v_video", "b<b>.v_action"
+           "eps" [1], "theta" [1] and per sample b: "b<b>.{action, action_mask, text, proprio, eps_a,
+           mask}", "b<b>.scalars" [sigma_v, sigma_a, w_v, w_a, has_video, teacher_forced, sigma_c];
+           with video "b<b>.{video, eps_v}", teacher-forced "b<b>.cond" (the conditioning branch).
+           A sample without video runs no video tokens (mask [T, T]); a teacher-forced one runs the
+           video expert on [noisy; conditioning] (frames >= 1 at t_v and 1000·sigma_c, frame 0 of both at
+           t = 0, the clip's RoPE positions for both; mask [2·Sv + T]²), the video loss on the noisy branch.
+  OUTPUTS  written: "loss" [3] (total, video, action), "b<b>.v_video", "b<b>.v_action", "b<b>.d_text"
   GRADS    written: d loss / d parameter for every parameter of WEIGHTS, same names and shapes
 
 The safetensors format is parsed and written by hand (8-byte little-endian header length, JSON
@@ -151,29 +155,49 @@ class Net:
         return x2 + self.mlp(u, name + ".ffn") * chunk[5]
 
     # --- the joint forward of one sample -----------------------------------------------------
-    def forward(self, video, grid, t_video, action, t_action, text, proprio, mask):
+    def forward(self, branches, grid, action, t_action, text, proprio, mask):
+        """branches: a list of (latents [Sv, C], t of frames >= 1) — none (no video), one (the joint
+        forward) or two (teacher forcing: noisy, conditioning); returns v_video [n·Sv, C], v_action."""
         frames, height, width = grid
-        sv, f0, ta = video.shape[0], height * width, action.shape[0]
+        f0, ta = height * width, action.shape[0]
         ctx = torch.cat([text, self.lin(proprio, "proprio_embedding")], dim=0)
-        ctx_v, ctx_a = self.mlp(ctx, "video.text_embedding"), self.mlp(ctx, "action.text_embedding")
-        e_v, e0_v = self.time("video.", torch.tensor([0.0, t_video], dtype=torch.float64))
+        ctx_a = self.mlp(ctx, "action.text_embedding")
         e_a, e0_a = self.time("action.", torch.tensor([t_action], dtype=torch.float64))
-        tt_v = torch.ones(sv, dtype=torch.long)
-        tt_v[:f0] = 0
         tt_a = torch.zeros(ta, dtype=torch.long)
-        rv, ra = self.rope_3d(frames, height, width), self.rope_1d(ta)
-        xv, xa = self.lin(video, "video.patch_embedding"), self.lin(action, "action.action_embedding")
+        ra = self.rope_1d(ta)
+        xa = self.lin(action, "action.action_embedding")
+        video = len(branches) > 0
+        if video:
+            ctx_v = self.mlp(ctx, "video.text_embedding")
+            times = [0.0] + [t for _, t in branches]
+            e_v, e0_v = self.time("video.", torch.tensor(times, dtype=torch.float64))
+            tts = []
+            for k, (lat, _) in enumerate(branches):
+                tt = torch.full((lat.shape[0],), k + 1, dtype=torch.long)
+                tt[:f0] = 0
+                tts.append(tt)
+            tt_v = torch.cat(tts)
+            rv = torch.cat([self.rope_3d(frames, height, width)] * len(branches))
+            xv = self.lin(torch.cat([lat for lat, _ in branches]), "video.patch_embedding")
+            sv = xv.shape[0]
+        else:
+            sv = 0
         for l in range(self.layers):
             nv, na = f"video.blocks.{l}", f"action.blocks.{l}"
-            qv, kv, vv, cv = self.block_in(nv, xv, e0_v, tt_v, rv)
             qa, ka, va, cha = self.block_in(na, xa, e0_a, tt_a, ra)
-            o = self.attend(torch.cat([qv, qa]), torch.cat([kv, ka]), torch.cat([vv, va]), mask)
-            xv = self.block_out(nv, xv, o[:sv], cv, ctx_v)
+            if video:
+                qv, kv, vv, cv = self.block_in(nv, xv, e0_v, tt_v, rv)
+                o = self.attend(torch.cat([qv, qa]), torch.cat([kv, ka]), torch.cat([vv, va]), mask)
+                xv = self.block_out(nv, xv, o[:sv], cv, ctx_v)
+            else:
+                o = self.attend(qa, ka, va, mask)
             xa = self.block_out(na, xa, o[sv:], cha, ctx_a)
+        out_a = self.lin(xa, "action.head")
+        if not video:
+            return torch.zeros((0, self.p["video.head.head.weight"].shape[0]), dtype=torch.float64), out_a
         base = self.p["video.head.modulation"].reshape(2, -1)
         shift, scale = (base[0] + e_v)[tt_v], (base[1] + e_v)[tt_v]
         out_v = self.lin(self.ln(xv) * (1 + scale) + shift, "video.head.head")
-        out_a = self.lin(xa, "action.head")
         return out_v, out_a
 
 
@@ -191,24 +215,36 @@ def main():
     loss_v = torch.zeros((), dtype=torch.float64)
     loss_a = torch.zeros((), dtype=torch.float64)
     outputs = {}
+    texts = []
     for b in range(batch):
         g = lambda k: inp[f"b{b}.{k}"]
-        sig_v, sig_a, w_v, w_a, has_video = g("scalars").reshape(-1).tolist()
-        x0, a0, am, eps_v, eps_a = g("video"), g("action"), g("action_mask"), g("eps_v"), g("eps_a")
-        y_v = (1 - sig_v) * x0 + sig_v * eps_v
-        y_v[:f0] = x0[:f0]
-        u_v = eps_v - x0
+        sig_v, sig_a, w_v, w_a, has_video, teacher_forced, sig_c = g("scalars").reshape(-1).tolist()
+        a0, am, eps_a = g("action"), g("action_mask"), g("eps_a")
+        text = g("text").clone().requires_grad_(True)
+        texts.append(text)
+        branches = []
+        if has_video > 0.5:
+            x0, eps_v = g("video"), g("eps_v")
+            y_v = (1 - sig_v) * x0 + sig_v * eps_v
+            y_v[:f0] = x0[:f0]
+            u_v = eps_v - x0
+            branches.append((y_v, 1000.0 * sig_v))
+            if teacher_forced > 0.5:
+                branches.append((g("cond"), 1000.0 * sig_c))
         y_a = ((1 - sig_a) * a0 + sig_a * eps_a) * am
         u_a = (eps_a - a0) * am
-        out_v, out_a = net.forward(y_v, (frames, height, width), 1000.0 * sig_v, y_a, 1000.0 * sig_a, g("text"),
-                                   g("proprio"), g("mask") > 0.5)
+        out_v, out_a = net.forward(branches, (frames, height, width), y_a, 1000.0 * sig_a, text, g("proprio"),
+                                   g("mask") > 0.5)
         outputs[f"b{b}.v_video"] = out_v
         outputs[f"b{b}.v_action"] = out_a
         if has_video > 0.5:
-            loss_v = loss_v + w_v * ((out_v[f0:] - u_v[f0:]) ** 2).mean() / batch
+            sv = y_v.shape[0]
+            loss_v = loss_v + w_v * ((out_v[f0:sv] - u_v[f0:]) ** 2).mean() / batch
         loss_a = loss_a + w_a * ((out_a - u_a) ** 2).mean() / batch
     total = lam_v * loss_v + lam_a * loss_a
     total.backward()
+    for b, text in enumerate(texts):
+        outputs[f"b{b}.d_text"] = text.grad
     outputs["loss"] = torch.stack([total, loss_v, loss_a])
     write_safetensors(outputs_path, outputs)
     write_safetensors(grads_path, {n: (t.grad if t.grad is not None else torch.zeros_like(t)) for n, t in params.items()})
