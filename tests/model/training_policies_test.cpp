@@ -482,7 +482,8 @@ TEST(TrainingPolicies, Bfloat16Timesteps) {
   EXPECT_EQ(round_to_bfloat16(0.0), 0.0);
   EXPECT_EQ(round_to_bfloat16(1000.0), 1000.0);
   EXPECT_EQ(round_to_bfloat16(-777.7), -776.0);
-  EXPECT_EQ(round_to_bfloat16(3.0e38), std::numeric_limits<double>::infinity());  // beyond bf16's max
+  EXPECT_EQ(round_to_bfloat16(3.0e38), std::ldexp(1.0 + 98.0 / 128.0, 127));  // 2^127 · 1.7637.. → 1 + 98/128
+  EXPECT_EQ(round_to_bfloat16(3.4e38), std::numeric_limits<double>::infinity());  // past bf16's max 3.39e38
   EXPECT_TRUE(std::isnan(round_to_bfloat16(std::numeric_limits<double>::quiet_NaN())));
   EXPECT_EQ(model_timestep(0.7777, timestep_precision::bfloat16), 776.0);
   EXPECT_EQ(model_timestep(0.123, timestep_precision::bfloat16), 123.0);

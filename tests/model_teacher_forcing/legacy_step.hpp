@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The plain training step exactly as it was before teacher forcing was wired in (commit f356134,
 // include/wbwam/model/training_step.hpp, FK term removed): the frozen reference for "teacher
-// forcing off changes nothing, bit for bit".
+// forcing off changes nothing, bit for bit". Only its buffers moved into a struct of its own
+// (legacy::workspace, the fields of the training_workspace of that commit); the arithmetic is unchanged.
 #pragma once
 
 #include "wbwam/model/training_step.hpp"
@@ -10,9 +11,16 @@ namespace wbwam::test::legacy {
 
 using namespace wbwam::model;
 
+template <class Scalar>
+struct workspace {
+  typename mot<Scalar>::workspace net;
+  matrix<Scalar> yv, ya, uv, ua, vv, va, dv, da;
+  mask_matrix mask;
+};
+
 template <class Scalar, TimeSampler SV, TimeSampler SA, LossWeight W, std::uniform_random_bit_generator G>
 training_loss mot_training_step(const mot<Scalar>& net,
-                                training_workspace<Scalar>& ws,
+                                workspace<Scalar>& ws,
                                 std::span<const training_sample<Scalar>> batch,
                                 const SV& video_sampler,
                                 const SA& action_sampler,

@@ -30,6 +30,7 @@ namespace {
 template <class Scalar>
 void expect_off_equals_previous_step() {
   setup<Scalar> s({true, true, true, true});
+  test::legacy::workspace<Scalar> legacy_ws;
   training_config off_explicit;
   off_explicit.lambda_video = 0.7;
   off_explicit.lambda_action = 1.3;
@@ -39,7 +40,7 @@ void expect_off_equals_previous_step() {
   for (std::uint64_t seed : {11u, 12u, 13u}) {
     s.reg.zero_grad();
     pcg32 g_old(seed);
-    const auto old = test::legacy::mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples),
+    const auto old = test::legacy::mot_training_step(s.net, legacy_ws, std::span<const training_sample<Scalar>>(s.samples),
                                                      s.sampler, s.sampler, s.weight, g_old, legacy_cfg);
     const auto old_grads = s.grads();
     {
@@ -65,7 +66,7 @@ void expect_off_equals_previous_step() {
     // The named preset with λ = 1, with the default policies and with them spelt out.
     s.reg.zero_grad();
     pcg32 g1(seed), g2(seed), g3(seed);
-    const auto a = test::legacy::mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples),
+    const auto a = test::legacy::mot_training_step(s.net, legacy_ws, std::span<const training_sample<Scalar>>(s.samples),
                                                    s.sampler, s.sampler, s.weight, g1);
     const auto ga = s.grads();
     s.reg.zero_grad();

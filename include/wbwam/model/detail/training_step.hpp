@@ -117,6 +117,11 @@ template <class Scalar>
 typename training_backend<Scalar>::view whole_view(matrix<Scalar>& m) {
   return rows_view(m, 0, m.rows());
 }
+/// The [B, T, A] view of a batch buffer [B·T, A].
+template <class Scalar>
+typename training_backend<Scalar>::view batch_view(matrix<Scalar>& m, index_t batch) {
+  return training_backend<Scalar>::map(m.data(), shape3{batch, m.rows() / batch, m.cols()});
+}
 
 /// y = path(x0, eps, σ), u = the path's target, for one sample (σ in the path's convention).
 template <class Path, class View>
@@ -244,7 +249,7 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
                           rows_view(ws.ya, b * ta, ta), rows_view(ws.ua, b * ta, ta));
   }
   // 2. The mask strategy's input treatment over the batch (reference: a₀, y_a, u_a zero-filled where masked).
-  mask.template prepare<B>(whole_view(ws.a0), whole_view(ws.ya), whole_view(ws.ua), whole_view(ws.am));
+  mask.template prepare<B>(batch_view(ws.a0, nb), batch_view(ws.ya, nb), batch_view(ws.ua, nb), batch_view(ws.am, nb));
 
   // 3. Forward passes.
   for (index_t b = 0; b < nb; ++b) {
@@ -285,8 +290,8 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
       da *= static_cast<Scalar>(cfg.lambda_action * inv_b * wa * 2.0 / na);
     }
   } else {
-    const Scalar l = mask.template loss<B>(whole_view(ws.va), whole_view(ws.ua), whole_view(ws.am),
-                                           std::span<const Scalar>(ws.w_action), whole_view(ws.da));
+    const Scalar l = mask.template loss<B>(batch_view(ws.va, nb), batch_view(ws.ua, nb), batch_view(ws.am, nb),
+                                           std::span<const Scalar>(ws.w_action), batch_view(ws.da, nb));
     out.action = static_cast<double>(value_of(l));
     if (cfg.lambda_action != 1.0) ws.da *= static_cast<Scalar>(cfg.lambda_action);
   }
