@@ -415,7 +415,6 @@ int run(const options& o) {
       r = model::mot_training_step(net, ws, std::span<const model::training_sample<Scalar>>(batch), sampler, sampler,
                                    weight, g_flow, model::training_config{}, fk);
     } else {
-    else
       r = model::mot_training_step(net, ws, std::span<const model::training_sample<Scalar>>(batch), sampler, sampler,
                                    weight, g_flow);
     }

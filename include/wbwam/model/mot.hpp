@@ -96,7 +96,7 @@ class mot {
     matrix<Scalar> ctx, ctx_v, ctx_a, e_v, e0_v, e_a, e0_a;
     matrix<Scalar> dxv, dxa, dyv, dya, de_v, de0_v, de0_a, dctx_v, dctx_a, dctx_in, dctx_in2, dprop;
     matrix<Scalar> vin;  // the teacher-forced forward's stacked [noisy; conditioning] latents
-    index_t tt_v_rows = 0;  // video rows of the last forward (0: it ran without video)
+    index_t tt_v_rows = 0;                         // video rows of the last forward (0: it ran without video)
     std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
   };
 
@@ -298,7 +298,6 @@ class mot {
   static index_t video_rows(const workspace& ws) { return ws.tt_v_rows; }
 
  public:
-
   /// Fast path, once per observation (use a workspace of its own, apart from the action steps'): run the video expert
   /// alone on the clean frame 0 (frame0 [H·W, latent_channels], t = 0, frame 0 attends only to itself as under the
   /// first-frame-causal mask) and cache every layer's frame-0 K/V and the action context.

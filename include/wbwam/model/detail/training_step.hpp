@@ -186,8 +186,8 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
                   s.grid.frames, "x", s.grid.height, "x", s.grid.width, " (sample ", b, ")");
       nn::check_shape(s.video, sv, c.latent_channels, "mot_training_step video");
     } else {
-      WBWAM_CHECK(s.video.rows() == 0, "mot_training_step: sample ", b,
-                  " has has_video = false but carries ", s.video.rows(),
+      WBWAM_CHECK(s.video.rows() == 0, "mot_training_step: sample ", b, " has has_video = false but carries ",
+                  s.video.rows(),
                   " latent rows (a sample without video takes an empty video: the MoT runs without video tokens)");
     }
     const auto sig = sample_video_action(video_sampler, action_sampler, g);
