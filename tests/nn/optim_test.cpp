@@ -152,7 +152,8 @@ TEST(Preset, ReferenceTrainer) {
   adamw<double> opt(reg, p.optimizer);
   EXPECT_TRUE(opt.decays("w"));
   EXPECT_FALSE(opt.decays("b"));
-  opt.set_frozen("f", true);
+  const std::vector<std::string> frozen{"f"};
+  freeze(reg, std::span<const std::string>(frozen));  // the registry flag (nn/parameters.hpp) AdamW honours
   const double lr = p.schedule(0), eps = 1e-8;
   opt.step(reg, lr);
   // Step 1: m̂ = g, v̂ = g² (for any β), so the Adam step is lr·g/(|g| + ε).
@@ -179,7 +180,6 @@ TEST(Preset, ReferenceTrainer) {
   const double bc1 = 1 - std::pow(0.9, 3), bc2 = 1 - std::pow(0.95, 3);
   EXPECT_NEAR(b.value(0, 1), b1 * (1 - lr * 1e-2) - lr * (m3 / bc1) / (std::sqrt(v3 / bc2) + eps), 1e-17);
   EXPECT_THROW(opt.set_decay("nope", true), wbwam::error);
-  EXPECT_THROW((void)opt.frozen("nope"), wbwam::error);
 }
 
 TEST(GradClip, GlobalNorm) {

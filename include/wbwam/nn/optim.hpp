@@ -29,10 +29,11 @@ struct adamw_config {
 ///   θ ← θ − lr·λ·θ                     (decoupled decay, only where it applies)
 ///   m ← β₁m + (1 − β₁)g,  v ← β₂v + (1 − β₂)g²
 ///   θ ← θ − lr · (m / (1 − β₁ᵗ)) / (sqrt(v / (1 − β₂ᵗ)) + ε)
-/// Each parameter has a decay flag (default: ndim >= 2 when `decay_only_matrices`, else true) and a
-/// frozen flag (default false): a frozen parameter is not touched at all — no decay, no moment update —
-/// like a PyTorch parameter left out of the optimiser's groups.
+/// Each parameter has a decay flag (default: ndim >= 2 when `decay_only_matrices`, else true;
+/// `set_decay` overrides it).
 /// The moments are allocated at construction (one per registry entry); `step` never allocates.
+/// Parameters that are `frozen` or `idle` (nn/parameters.hpp) are skipped entirely — no decay, no
+/// moment update — as PyTorch's AdamW skips parameters whose `grad` is None.
 template <class Scalar>
 class adamw {
  public:
@@ -46,7 +47,6 @@ class adamw {
       v_.push_back(matrix<Scalar>::Zero(p.value.rows(), p.value.cols()));
       names_.push_back(p.name);
       decay_.push_back(!cfg.decay_only_matrices || p.ndim() >= 2 ? 1 : 0);
-      frozen_.push_back(0);
     }
   }
 
@@ -55,10 +55,6 @@ class adamw {
   bool decays(const std::string& name) const { return decays(index_of(name)); }
   /// Override the rank-derived decay flag of `name` (e.g. no decay for an idle expert).
   void set_decay(const std::string& name, bool decay) { decay_[index_of(name)] = decay ? 1 : 0; }
-  /// Whether parameter i / `name` is frozen (skipped entirely by `step`).
-  bool frozen(std::size_t i) const { return frozen_.at(i) != 0; }
-  bool frozen(const std::string& name) const { return frozen(index_of(name)); }
-  void set_frozen(const std::string& name, bool frozen) { frozen_[index_of(name)] = frozen ? 1 : 0; }
 
   long steps() const { return t_; }
   const adamw_config& config() const { return cfg_; }
@@ -81,7 +77,7 @@ class adamw {
       auto& p = reg[i];
       WBWAM_CHECK(p.value.rows() == m_[i].rows() && p.value.cols() == m_[i].cols(), "adamw::step: parameter '", p.name,
                   "' changed shape");
-      if (frozen_[i]) continue;
+      if (p.frozen || p.idle) continue;
       const bool decay = cfg_.weight_decay > 0 && decay_[i] != 0;
       const auto keep = static_cast<Scalar>(decay ? 1.0 - lr * cfg_.weight_decay : 1.0);
       m_[i] = b1 * m_[i] + (Scalar(1) - b1) * p.grad;
@@ -101,15 +97,16 @@ class adamw {
   adamw_config cfg_;
   std::vector<matrix<Scalar>> m_, v_;
   std::vector<std::string> names_;
-  std::vector<unsigned char> decay_, frozen_;
+  std::vector<unsigned char> decay_;
   long t_ = 0;
 };
 
-/// The global gradient norm ‖g‖ = sqrt(Σ_params Σ g²) (accumulated in double).
+/// The global gradient norm ‖g‖ = sqrt(Σ_params Σ g²) (accumulated in double; frozen parameters excluded).
 template <class Scalar>
 double grad_global_norm(const parameter_registry<Scalar>& reg) {
   double sq = 0;
-  for (const auto& p : reg) sq += static_cast<double>(p.grad.squaredNorm());
+  for (const auto& p : reg)
+    if (!p.frozen) sq += static_cast<double>(p.grad.squaredNorm());
   return std::sqrt(sq);
 }
 
@@ -126,7 +123,8 @@ double clip_grad_norm(parameter_registry<Scalar>& reg, double max_norm) {
   const double c = max_norm / (norm + 1e-6);
   if (c < 1.0) {
     const auto cs = static_cast<Scalar>(c);
-    for (auto& p : reg) p.grad *= cs;
+    for (auto& p : reg)
+      if (!p.frozen) p.grad *= cs;
   }
   return norm;
 }
