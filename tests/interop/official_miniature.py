@@ -14,7 +14,8 @@ the input dtype rather than casting to float32), so that it is the reference for
       (torch seed 7, float32), saves them as WBWAM.save_checkpoint does, and writes the joint
       forward of the inputs ("latents" [C, T, H, W], "action" [Ta, A], "text" [L, text_dim],
       "proprio" [P], "t" [t_video, t_action], "mask" [S, S], 1 = may attend) as "v_video"
-      [C, T, H, W] and "v_action" [Ta, A].
+      [C, T, H, W] and "v_action" [Ta, A], and the first-frame inference ("infer" [steps, shift]) of
+      frame 0 of the latents from "noise" [Ta, A] as "chunk" [Ta, A].
   official_miniature.py check CFG.json PAYLOAD.pt EXPORTED.pt
       loads EXPORTED.pt into a fresh miniature with load_state_dict(strict=True), as
       WBWAM.load_checkpoint does, and exits 0 iff every tensor equals PAYLOAD.pt's bit for bit.
@@ -195,10 +196,30 @@ def modulate(x, shift, scale):
     return x * (1 + scale) + shift
 
 
-def joint_forward(m, latents, action, text, proprio, t_video, t_action, mask):
-    ve, ae = m.mot.mixtures["video"], m.mot.mixtures["action"]
-    ctx = torch.cat([text, m.proprio_encoder(proprio.unsqueeze(1))], dim=1)  # _append_proprio_to_context
-    # video expert pre (WanVideoDiT.pre_dit / prepare): per-token timesteps, frame 0 at t = 0
+def split_modulation(blk, t_mod, per_token):  # MoT._split_modulation
+    chunks = (blk.modulation + t_mod).chunk(6, dim=2 if per_token else 1)
+    return [c_.squeeze(2) for c_ in chunks] if per_token else list(chunks)
+
+
+def expert_qkv(blk, x, chunks, freqs):  # MoT._build_expert_attention_io
+    u = modulate(blk.norm1(x), chunks[0], chunks[1])
+    return (rope(blk.self_attn.norm_q(blk.self_attn.q(u)), freqs, blk.num_heads),
+            rope(blk.self_attn.norm_k(blk.self_attn.k(u)), freqs, blk.num_heads), blk.self_attn.v(u))
+
+
+def expert_post(blk, x, mixed, chunks, ctx):  # MoT._apply_expert_post_block
+    x = blk.gate(x, chunks[2], blk.self_attn.o(mixed))
+    ca = blk.cross_attn
+    h3 = blk.norm3(x)
+    x = x + ca.o(attention(ca.norm_q(ca.q(h3)), ca.norm_k(ca.k(ctx)), ca.v(ctx), ca.num_heads))
+    return blk.gate(x, chunks[5], blk.ffn(modulate(blk.norm2(x), chunks[3], chunks[4])))
+
+
+def context(m, text, proprio):  # WBWAM._append_proprio_to_context
+    return torch.cat([text, m.proprio_encoder(proprio.unsqueeze(1))], dim=1)
+
+
+def video_pre(ve, latents, t_video, ctx):  # WanVideoDiT.pre_dit: per-token timesteps, frame 0 at t = 0
     x = ve.patch_embedding(latents)  # [1, D, f, h, w]
     f, h, w = x.shape[2:]
     tt = torch.full((1, f, h * w), float(t_video), dtype=torch.float64)
@@ -206,39 +227,33 @@ def joint_forward(m, latents, action, text, proprio, t_video, t_action, mask):
     tv = ve.time_embedding(sinusoid(ve.freq_dim, tt.reshape(-1))).reshape(1, -1, ve.hidden_dim)
     tmv = ve.time_projection(tv).unflatten(2, (6, ve.hidden_dim))
     xv = x.permute(0, 2, 3, 4, 1).reshape(1, -1, ve.hidden_dim)
-    ctxv = ve.text_embedding(ctx)
     d = ve.attn_head_dim
     ff, fh, fw = freqs_1d(d - 2 * (d // 3), 64), freqs_1d(d // 3, 64), freqs_1d(d // 3, 64)
     fv = torch.cat([ff[:f].view(f, 1, 1, -1).expand(f, h, w, -1), fh[:h].view(1, h, 1, -1).expand(f, h, w, -1),
                     fw[:w].view(1, 1, w, -1).expand(f, h, w, -1)], dim=-1).reshape(f * h * w, 1, -1)
-    # action expert pre (ActionDiT.prepare)
+    return xv, tv, tmv, fv, ve.text_embedding(ctx), (f, h, w)
+
+
+def action_pre(ae, action, t_action, ctx):  # ActionDiT.prepare
     ta = ae.time_embedding(sinusoid(ae.freq_dim, torch.tensor([float(t_action)], dtype=torch.float64)))
     tma = ae.time_projection(ta).unflatten(1, (6, ae.hidden_dim))
-    xa = ae.action_encoder(action)
-    ctxa = ae.text_embedding(ctx)
-    fa = freqs_1d(d, 64)[: action.shape[1]].view(action.shape[1], 1, -1)
+    fa = freqs_1d(ae.attn_head_dim, 64)[: action.shape[1]].view(action.shape[1], 1, -1)
+    return ae.action_encoder(action), tma, fa, ae.text_embedding(ctx)
+
+
+def joint_forward(m, latents, action, text, proprio, t_video, t_action, mask):
+    ve, ae = m.mot.mixtures["video"], m.mot.mixtures["action"]
+    ctx = context(m, text, proprio)
+    xv, tv, tmv, fv, ctxv, (f, h, w) = video_pre(ve, latents, t_video, ctx)
+    xa, tma, fa, ctxa = action_pre(ae, action, t_action, ctx)
     sv = xv.shape[1]
     for vb, ab in zip(ve.blocks, ae.blocks):  # MoT: per-expert q/k/v, one attention, per-expert post
-        mods, qkv = [], []
-        for blk, xe, tm, fr, seq in ((vb, xv, tmv, fv, True), (ab, xa, tma, fa, False)):
-            chunks = (blk.modulation + tm).chunk(6, dim=2 if seq else 1)
-            if seq:
-                chunks = [c_.squeeze(2) for c_ in chunks]
-            mods.append(chunks)
-            u = modulate(blk.norm1(xe), chunks[0], chunks[1])
-            qkv.append((rope(blk.self_attn.norm_q(blk.self_attn.q(u)), fr, blk.num_heads),
-                        rope(blk.self_attn.norm_k(blk.self_attn.k(u)), fr, blk.num_heads), blk.self_attn.v(u)))
-        q, k, v = (torch.cat([qkv[0][i], qkv[1][i]], dim=1) for i in range(3))
-        mixed = attention(q, k, v, vb.num_heads, mask)
-        outs = []
-        for blk, xe, chunks, part, c in ((vb, xv, mods[0], mixed[:, :sv], ctxv), (ab, xa, mods[1], mixed[:, sv:], ctxa)):
-            xe = blk.gate(xe, chunks[2], blk.self_attn.o(part))
-            ca = blk.cross_attn
-            h3 = blk.norm3(xe)
-            xe = xe + ca.o(attention(ca.norm_q(ca.q(h3)), ca.norm_k(ca.k(c)), ca.v(c), ca.num_heads))
-            xe = blk.gate(xe, chunks[5], blk.ffn(modulate(blk.norm2(xe), chunks[3], chunks[4])))
-            outs.append(xe)
-        xv, xa = outs
+        cv, ca_ = split_modulation(vb, tmv, True), split_modulation(ab, tma, False)
+        qv, kv, vv = expert_qkv(vb, xv, cv, fv)
+        qa, ka, va = expert_qkv(ab, xa, ca_, fa)
+        mixed = attention(torch.cat([qv, qa], 1), torch.cat([kv, ka], 1), torch.cat([vv, va], 1), vb.num_heads, mask)
+        xv = expert_post(vb, xv, mixed[:, :sv], cv, ctxv)
+        xa = expert_post(ab, xa, mixed[:, sv:], ca_, ctxa)
     # video post: Head with per-token t, then unpatchify (kt, kh, kw, c) → [B, c, T, H, W]
     shift, scale = (ve.head.modulation.unsqueeze(0) + tv.unsqueeze(2)).chunk(2, dim=2)
     y = ve.head.head(ve.head.norm(xv) * (1 + scale.squeeze(2)) + shift.squeeze(2))
@@ -246,6 +261,37 @@ def joint_forward(m, latents, action, text, proprio, t_video, t_action, mask):
     c_out = y.shape[-1] // (pt * ph * pw)
     y = y.view(1, f, h, w, pt, ph, pw, c_out).permute(0, 7, 1, 4, 2, 5, 3, 6).reshape(1, c_out, f * pt, h * ph, w * pw)
     return y[0], ae.head(xa)[0]
+
+
+def infer_action_first_frame(m, frame0, noise, text, proprio, steps, shift):
+    """First-frame inference: MoT.prefill_video_cache on the clean frame 0 (t = 0), then Euler steps
+    of the action expert alone against the cached K/V (MoT.forward_action_with_video_cache; every
+    cached token is visible under the first-frame mask) on the Wan grid of
+    WanFlowMatchScheduler.set_timesteps_wan: sigma = shift·u / (1 + (shift − 1)·u),
+    u = linspace(1, 0, N + 1)[:-1], t = 1000·sigma, x += v·(sigma_next − sigma), sigma_N = 0."""
+    ve, ae = m.mot.mixtures["video"], m.mot.mixtures["action"]
+    ctx = context(m, text, proprio)
+    xv, _, tmv, fv, ctxv, _ = video_pre(ve, frame0, 0.0, ctx)
+    cache = []
+    for vb in ve.blocks:
+        cv = split_modulation(vb, tmv, True)
+        q, k, v = expert_qkv(vb, xv, cv, fv)
+        xv = expert_post(vb, xv, attention(q, k, v, vb.num_heads), cv, ctxv)
+        cache.append((k, v))
+    u = torch.linspace(1.0, 0.0, steps + 1, dtype=torch.float64)[:-1]
+    sigmas = shift * u / (1 + (shift - 1) * u)
+    x = noise.clone()
+    for i in range(steps):
+        sigma = sigmas[i]
+        sigma_next = sigmas[i + 1] if i + 1 < steps else torch.zeros((), dtype=torch.float64)
+        xa, tma, fa, ctxa = action_pre(ae, x, 1000.0 * float(sigma), ctx)
+        for ab, (kc, vc) in zip(ae.blocks, cache):
+            ca_ = split_modulation(ab, tma, False)
+            qa, ka, va = expert_qkv(ab, xa, ca_, fa)
+            xa = expert_post(ab, xa, attention(qa, torch.cat([kc, ka], 1), torch.cat([vc, va], 1), ab.num_heads),
+                             ca_, ctxa)
+        x = x + ae.head(xa) * (sigma_next - sigma)
+    return x[0]
 
 
 def main():
@@ -270,7 +316,10 @@ def main():
             v_video, v_action = joint_forward(md, latents.unsqueeze(0), inp["action"].unsqueeze(0),
                                               inp["text"].unsqueeze(0), inp["proprio"].reshape(1, -1), t_video,
                                               t_action, inp["mask"] > 0.5)
-        write_safetensors(outputs_path, {"v_video": v_video, "v_action": v_action})
+            steps, shift = int(inp["infer"].reshape(-1)[0]), float(inp["infer"].reshape(-1)[1])
+            chunk = infer_action_first_frame(md, latents[:, :1].unsqueeze(0), inp["noise"].unsqueeze(0),
+                                             inp["text"].unsqueeze(0), inp["proprio"].reshape(1, -1), steps, shift)
+        write_safetensors(outputs_path, {"v_video": v_video, "v_action": v_action, "chunk": chunk})
     elif mode == "check":
         original = torch.load(sys.argv[3], map_location="cpu")
         exported = torch.load(sys.argv[4], map_location="cpu")

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "wbwam/interop/official.hpp"
+#include "wbwam/model/inference.hpp"
 
 using namespace wbwam;
 
@@ -86,6 +87,23 @@ void forward(const imported<Scalar>& m,
   v_action = va.template cast<double>();
 }
 
+// wbwam's 20-step first-frame inference (model/inference.hpp) of frame 0, noise ~ pcg32(seed).
+template <class Scalar>
+nn::matrix<double> infer(const imported<Scalar>& m, const io::safetensors_file& in, std::uint64_t seed) {
+  const index_t C = 3, T = 3, H = 4, W = 4;
+  const nn::matrix<Scalar> lat = read(in, "latents", C, T * H * W).cast<Scalar>();
+  const nn::matrix<Scalar> frame0_lat = lat.leftCols(H * W);
+  const nn::matrix<Scalar> text = read(in, "text", 3, 6).cast<Scalar>();
+  const nn::matrix<Scalar> prop = read(in, "proprio", 1, 4).cast<Scalar>();
+  const auto frame0 = interop::patchify<Scalar>(m.cfg, frame0_lat, 1, H, W);
+  model::inference_engine<Scalar> engine(*m.net);
+  model::inference_options opt;  // 20 steps, shift 5
+  opt.seed = seed;
+  model::inference_result<Scalar> out;
+  engine.run(model::inference_mode::first_frame, {frame0, {T, H / 2, W / 2}, text, prop, 4}, opt, out);
+  return out.action.template cast<double>();
+}
+
 }  // namespace
 
 TEST(InteropTorch, ImportsTheOfficialMiniatureForwardAndExportsItBitForBit) {
@@ -110,6 +128,11 @@ TEST(InteropTorch, ImportsTheOfficialMiniatureForwardAndExportsItBitForBit) {
     rnd("proprio", 1, 4);
     bag.add("t", {1, 2}).value << 700.0, 300.0;
     bag.add("grid", {1, 3}).value << T, H, W;
+    bag.add("infer", {1, 2}).value << 20, 5.0;  // inference_options defaults: 20 steps, shift 5
+    auto& noise = bag.add("noise", {ta, 5});     // what model::inference draws for seed 3 (fill_standard_normal)
+    pcg32 gn(3);
+    for (index_t t = 0; t < ta; ++t)
+      for (index_t d = 0; d < 5; ++d) noise.value(t, d) = standard_normal(gn);
     const auto mask = model::make_joint_mask({T, H / 2, W / 2}, ta, model::action_video_access::first_frame);
     bag.add("mask", {mask.rows(), mask.cols()}).value = mask.cast<double>();
     io::save_safetensors(inputs, bag, {}, io::dtype::f64);
@@ -141,6 +164,12 @@ TEST(InteropTorch, ImportsTheOfficialMiniatureForwardAndExportsItBitForBit) {
   forward(f32, in, vv, va);
   EXPECT_LT(rel_err(vv, ref_v), 1e-5);
   EXPECT_LT(rel_err(va, ref_a), 1e-5);
+
+  // The 20-step first-frame inference from the same noise.
+  const auto ref_chunk = read(ref, "chunk", 4, 5);
+  ASSERT_GT(ref_chunk.cwiseAbs().maxCoeff(), 0.1);
+  EXPECT_LT(rel_err(infer(f64, in, 3), ref_chunk), 1e-9);
+  EXPECT_LT(rel_err(infer(f32, in, 3), ref_chunk), 1e-5);
 
   // Export back; the miniature loads it strictly and finds every tensor equal to its own.
   interop::export_official(exported, f32.reg, f32.cfg);
