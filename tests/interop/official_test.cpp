@@ -2,14 +2,14 @@
 // wbwam/interop/official.hpp without PyTorch: the Conv3d patch embedding against a direct
 // convolution, export → import bit for bit, BF16 checkpoints, and every bad input (missing,
 // extra, mis-shaped tensors, truncated files, configs wbwam cannot represent).
+#include "wbwam/interop/official.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include "wbwam/interop/official.hpp"
 
 using namespace wbwam;
 
@@ -49,7 +49,9 @@ std::vector<entry> entries(const std::vector<unsigned char>& raw) {
   for (int i = 0; i < 8; ++i) n |= static_cast<std::uint64_t>(raw[i]) << (8 * i);
   std::vector<entry> out;
   for (const auto& t : f.tensors())
-    out.push_back({t.name, io::dtype_name(t.type), t.shape,
+    out.push_back({t.name,
+                   io::dtype_name(t.type),
+                   t.shape,
                    {raw.begin() + static_cast<std::ptrdiff_t>(8 + n + t.begin),
                     raw.begin() + static_cast<std::ptrdiff_t>(8 + n + t.end)}});
   return out;
@@ -112,7 +114,8 @@ TEST(Interop, ConfigMapsToTheMot) {
   EXPECT_EQ(m.text_dim, 6);
   EXPECT_EQ(m.freq_dim, 8);
   EXPECT_EQ(cfg.text_len, 3);
-  EXPECT_EQ(interop::official_config_from_json(interop::official_config_to_json(cfg)).video.patch_size, cfg.video.patch_size);
+  EXPECT_EQ(interop::official_config_from_json(interop::official_config_to_json(cfg)).video.patch_size,
+            cfg.video.patch_size);
 }
 
 TEST(Interop, ConfigsWbwamCannotRepresentAreRefused) {
@@ -163,7 +166,8 @@ TEST(Interop, PatchEmbeddingIsTheConv3dOfTheExportedWeight) {
           double conv = b[d];
           for (index_t c = 0; c < C; ++c)
             for (index_t kh = 0; kh < 2; ++kh)
-              for (index_t kw = 0; kw < 2; ++kw) conv += w[((d * C + c) * 2 + kh) * 2 + kw] * x(c, f, 2 * i + kh, 2 * j + kw);
+              for (index_t kw = 0; kw < 2; ++kw)
+                conv += w[((d * C + c) * 2 + kh) * 2 + kw] * x(c, f, 2 * i + kh, 2 * j + kw);
           const index_t s = (f * (H / 2) + i) * (W / 2) + j;
           const double lin = (tokens.row(s).cast<double>() * pw.row(d).transpose().cast<double>())(0, 0) + pb(0, d);
           worst = std::max(worst, std::abs(conv - lin));
@@ -190,12 +194,11 @@ TEST(Interop, ExportThenImportIsBitExactAndNamesAreOfficial) {
   auto es = entries(raw);
   const auto bare = io::safetensors_file::parse(write(es));
   EXPECT_THROW((void)interop::official_config_of(bare), wbwam::error);
-  EXPECT_EQ(interop::official_config_to_json(interop::official_config_of(bare, 2)).dump(),
-            [&] {
-              auto c = a.cfg;
-              c.text_len = 0;
-              return interop::official_config_to_json(c).dump();
-            }());
+  EXPECT_EQ(interop::official_config_to_json(interop::official_config_of(bare, 2)).dump(), [&] {
+    auto c = a.cfg;
+    c.text_len = 0;
+    return interop::official_config_to_json(c).dump();
+  }());
 }
 
 TEST(Interop, Bf16CheckpointsAreConverted) {
@@ -231,13 +234,15 @@ TEST(Interop, BadCheckpointsAreRefusedNamingTheTensor) {
   const auto es = entries(raw);
 
   auto missing = es;
-  std::erase_if(missing, [](const entry& e) { return e.name == "mot.mixtures.action.blocks.1.cross_attn.norm_k.weight"; });
+  std::erase_if(missing,
+                [](const entry& e) { return e.name == "mot.mixtures.action.blocks.1.cross_attn.norm_k.weight"; });
   auto msg = import_error(write(missing), a.cfg);
   EXPECT_NE(msg.find("'mot.mixtures.action.blocks.1.cross_attn.norm_k.weight'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("missing"), std::string::npos) << msg;
 
   auto extra = es;
-  extra.push_back({"mot.mixtures.video.action_embedding.weight", "F32", {16, 5}, std::vector<unsigned char>(16 * 5 * 4)});
+  extra.push_back(
+      {"mot.mixtures.video.action_embedding.weight", "F32", {16, 5}, std::vector<unsigned char>(16 * 5 * 4)});
   msg = import_error(write(extra), a.cfg);
   EXPECT_NE(msg.find("'mot.mixtures.video.action_embedding.weight'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("no wbwam parameter"), std::string::npos) << msg;
@@ -288,7 +293,7 @@ TEST(Interop, FailedImportLeavesTheRegistryUnchanged) {
   // A registry of another configuration is refused before anything is read.
   auto other = a.cfg;
   other.video.num_layers = other.action.num_layers = 3;
-  EXPECT_THROW(interop::import_official(io::safetensors_file::parse(interop::serialize_official(a.reg, a.cfg)), other,
-                                        b.reg),
-               wbwam::error);
+  EXPECT_THROW(
+      interop::import_official(io::safetensors_file::parse(interop::serialize_official(a.reg, a.cfg)), other, b.reg),
+      wbwam::error);
 }

@@ -129,7 +129,7 @@ TEST(InteropTorch, ImportsTheOfficialMiniatureForwardAndExportsItBitForBit) {
     bag.add("t", {1, 2}).value << 700.0, 300.0;
     bag.add("grid", {1, 3}).value << T, H, W;
     bag.add("infer", {1, 2}).value << 20, 5.0;  // inference_options defaults: 20 steps, shift 5
-    auto& noise = bag.add("noise", {ta, 5});     // what model::inference draws for seed 3 (fill_standard_normal)
+    auto& noise = bag.add("noise", {ta, 5});    // what model::inference draws for seed 3 (fill_standard_normal)
     pcg32 gn(3);
     for (index_t t = 0; t < ta; ++t)
       for (index_t d = 0; d < 5; ++d) noise.value(t, d) = standard_normal(gn);

@@ -41,7 +41,9 @@ struct official_config {
   index_t text_len = 0;     ///< `tokenizer_max_len` (text tokens per prompt; in no tensor shape, 0 = unknown)
 
   /// Tokens' feature width in wbwam: in_dim · kt · kh · kw (one patch per token).
-  index_t patch_features() const { return video.in_dim * video.patch_size[0] * video.patch_size[1] * video.patch_size[2]; }
+  index_t patch_features() const {
+    return video.in_dim * video.patch_size[0] * video.patch_size[1] * video.patch_size[2];
+  }
 };
 
 /// The config from the official resolved config (the whole config with a "model" object, or the
@@ -62,7 +64,8 @@ inline official_config infer_official_config(const io::safetensors_file& file, i
 /// `metadata_config_key` (written by tools/pt_to_safetensors.py --config and by export_official)
 /// when present, else inferred from the shapes with `num_heads` (an error if not given).
 inline constexpr const char* metadata_config_key = "wbwam.official.model_config";
-inline official_config official_config_of(const io::safetensors_file& file, std::optional<index_t> num_heads = std::nullopt);
+inline official_config official_config_of(const io::safetensors_file& file,
+                                          std::optional<index_t> num_heads = std::nullopt);
 
 /// wbwam's MoT sizes of an official config. Throws wbwam::error naming the first size that wbwam's
 /// MoT cannot represent (experts with different heads, head_dim, layers, text_dim or freq_dim,
@@ -93,9 +96,10 @@ official_config import_official(const std::string& path,
                                 nn::parameter_registry<Scalar>& reg,
                                 std::optional<index_t> num_heads = std::nullopt);
 
-/// The registry under the official names and layouts as safetensors bytes (F32, tensors in the
-/// official state_dict order, `c` as JSON in metadata_config_key). tools/pt_to_safetensors.py
-/// --reverse turns the file into the payload `WBWAM.load_checkpoint` reads.
+/// The registry under the official names and layouts as safetensors bytes: F32 tensors in wbwam's
+/// registration order (the patch embedding permuted back to the Conv3d layout), `c` as JSON in
+/// metadata_config_key. tools/pt_to_safetensors.py --reverse turns the file into the payload
+/// `WBWAM.load_checkpoint` reads.
 template <class Scalar>
 std::vector<unsigned char> serialize_official(const nn::parameter_registry<Scalar>& reg, const official_config& c);
 /// serialize_official written to `path` atomically (a temporary file, then a rename).
@@ -106,10 +110,12 @@ void export_official(const std::string& path, const nn::parameter_registry<Scala
 /// wbwam tokens [(T/kt)·(H/kh)·(W/kw), kt·kh·kw·C], tokens in (frame, row, column) order, features
 /// in (kt, kh, kw, c) order — the order of the official head's output (`WanVideoDiT.unpatchify`).
 template <class Scalar>
-nn::matrix<Scalar> patchify(const official_config& c, nn::cref<Scalar> latents, index_t frames, index_t height, index_t width);
+nn::matrix<Scalar> patchify(
+    const official_config& c, nn::cref<Scalar> latents, index_t frames, index_t height, index_t width);
 /// The inverse of patchify: wbwam tokens (e.g. v̂_video) → official [C, T·H·W] latents.
 template <class Scalar>
-nn::matrix<Scalar> unpatchify(const official_config& c, nn::cref<Scalar> tokens, index_t frames, index_t height, index_t width);
+nn::matrix<Scalar> unpatchify(
+    const official_config& c, nn::cref<Scalar> tokens, index_t frames, index_t height, index_t width);
 
 }  // namespace wbwam::interop
 

@@ -18,9 +18,11 @@ inline bool starts_with(std::string_view s, std::string_view p) { return s.subst
 
 /// The official name of a wbwam MoT parameter (model/mot.hpp names; docs/interop.md has the table).
 inline std::string official_name(const std::string& w) {
-  if (starts_with(w, "proprio_embedding.")) return proprio_prefix + w.substr(std::string_view("proprio_embedding.").size());
+  if (starts_with(w, "proprio_embedding."))
+    return proprio_prefix + w.substr(std::string_view("proprio_embedding.").size());
   if (starts_with(w, "action.action_embedding."))
-    return std::string(action_prefix) + "action_encoder." + w.substr(std::string_view("action.action_embedding.").size());
+    return std::string(action_prefix) + "action_encoder." +
+           w.substr(std::string_view("action.action_embedding.").size());
   if (starts_with(w, "video.")) return video_prefix + w.substr(6);
   if (starts_with(w, "action.")) return action_prefix + w.substr(7);
   ::wbwam::detail::raise(::wbwam::detail::concat("interop: parameter '", w,
@@ -52,17 +54,20 @@ inline void require_flag(const nlohmann::json& j, const std::string& where, cons
   if (!j.contains(key) || j.at(key).is_null()) return;
   const auto& v = j.at(key);
   WBWAM_CHECK(v.is_boolean(), "official config: expected '", where, key, "' to be a boolean, got ", v.dump());
-  WBWAM_CHECK(v.get<bool>() == expected, "official config: '", where, key, "' = ", v.dump(), " is not supported (wbwam's MoT ",
-              "has the tensors of ", key, " = ", expected ? "true" : "false", ")");
+  WBWAM_CHECK(v.get<bool>() == expected, "official config: '", where, key, "' = ", v.dump(),
+              " is not supported (wbwam's MoT ", "has the tensors of ", key, " = ", expected ? "true" : "false", ")");
 }
 
 inline std::vector<index_t> file_shape(const io::safetensors_tensor& t) { return {t.shape.begin(), t.shape.end()}; }
 
-inline std::vector<index_t> shape_of(const io::safetensors_file& f, const std::string& name, std::size_t ndim, const char* why) {
+inline std::vector<index_t> shape_of(const io::safetensors_file& f,
+                                     const std::string& name,
+                                     std::size_t ndim,
+                                     const char* why) {
   WBWAM_CHECK(f.contains(name), "infer_official_config: tensor '", name, "' is missing (needed for ", why, ")");
   auto s = file_shape(f.tensor(name));
-  WBWAM_CHECK(s.size() == ndim, "infer_official_config: tensor '", name, "' has shape ", nn::shape_string(s), ", expected ",
-              ndim, " dimensions");
+  WBWAM_CHECK(s.size() == ndim, "infer_official_config: tensor '", name, "' has shape ", nn::shape_string(s),
+              ", expected ", ndim, " dimensions");
   return s;
 }
 
@@ -122,8 +127,8 @@ inline official_config official_config_from_json(const nlohmann::json& root) {
   v.num_layers = detail::positive_int(vj, vw, "num_layers");
   v.eps = detail::positive_double(vj, vw, "eps");
   const auto& ps = detail::member(vj, vw, "patch_size");
-  WBWAM_CHECK(ps.is_array() && ps.size() == 3, "official config: expected '", vw, "patch_size' to be [kt, kh, kw], got ",
-              ps.dump());
+  WBWAM_CHECK(ps.is_array() && ps.size() == 3, "official config: expected '", vw,
+              "patch_size' to be [kt, kh, kw], got ", ps.dump());
   for (std::size_t i = 0; i < 3; ++i) {
     WBWAM_CHECK(ps[i].is_number_integer() && ps[i].get<std::int64_t>() > 0, "official config: expected '", vw,
                 "patch_size' to hold positive integers, got ", ps.dump());
@@ -166,9 +171,10 @@ inline nlohmann::json official_config_to_json(const official_config& c) {
                            {"num_layers", v.num_layers},
                            {"eps", v.eps},
                            {"patch_size", {v.patch_size[0], v.patch_size[1], v.patch_size[2]}}};
-  j["action_dit_config"] = {{"hidden_dim", a.hidden_dim}, {"action_dim", a.action_dim},       {"ffn_dim", a.ffn_dim},
-                            {"freq_dim", a.freq_dim},     {"text_dim", a.text_dim},           {"num_heads", a.num_heads},
-                            {"attn_head_dim", a.attn_head_dim}, {"num_layers", a.num_layers}, {"eps", a.eps}};
+  j["action_dit_config"] = {
+      {"hidden_dim", a.hidden_dim},       {"action_dim", a.action_dim}, {"ffn_dim", a.ffn_dim},
+      {"freq_dim", a.freq_dim},           {"text_dim", a.text_dim},     {"num_heads", a.num_heads},
+      {"attn_head_dim", a.attn_head_dim}, {"num_layers", a.num_layers}, {"eps", a.eps}};
   j["proprio_dim"] = c.proprio_dim;
   if (c.text_len > 0) j["tokenizer_max_len"] = c.text_len;
   return j;
@@ -243,9 +249,10 @@ inline model::mot_config to_mot_config(const official_config& c) {
     WBWAM_CHECK(x == y, "official config: wbwam's MoT needs the same ", what, " in both experts, got video ", x,
                 " and action ", y);
   };
-  for (index_t s : {v.hidden_dim, v.in_dim, v.out_dim, v.ffn_dim, v.freq_dim, v.text_dim, v.num_heads, v.attn_head_dim,
-                    v.num_layers, a.hidden_dim, a.action_dim, a.ffn_dim, a.freq_dim, a.text_dim, a.num_heads,
-                    a.attn_head_dim, a.num_layers, v.patch_size[0], v.patch_size[1], v.patch_size[2]})
+  for (index_t s :
+       {v.hidden_dim,    v.in_dim,        v.out_dim,    v.ffn_dim,       v.freq_dim,      v.text_dim,     v.num_heads,
+        v.attn_head_dim, v.num_layers,    a.hidden_dim, a.action_dim,    a.ffn_dim,       a.freq_dim,     a.text_dim,
+        a.num_heads,     a.attn_head_dim, a.num_layers, v.patch_size[0], v.patch_size[1], v.patch_size[2]})
     WBWAM_CHECK(s > 0, "official config: expected positive sizes, got ", official_config_to_json(c).dump());
   same(v.num_heads, a.num_heads, "num_heads");
   same(v.attn_head_dim, a.attn_head_dim, "attn_head_dim");
@@ -254,12 +261,13 @@ inline model::mot_config to_mot_config(const official_config& c) {
   same(v.freq_dim, a.freq_dim, "freq_dim");
   WBWAM_CHECK(v.eps == a.eps, "official config: wbwam's MoT needs the same eps in both experts, got video ", v.eps,
               " and action ", a.eps);
-  WBWAM_CHECK(v.in_dim == v.out_dim, "official config: wbwam's video tokens are the same patches in and out, got in_dim ",
-              v.in_dim, " and out_dim ", v.out_dim);
+  WBWAM_CHECK(v.in_dim == v.out_dim,
+              "official config: wbwam's video tokens are the same patches in and out, got in_dim ", v.in_dim,
+              " and out_dim ", v.out_dim);
   WBWAM_CHECK(c.proprio_dim > 0, "official config: wbwam's MoT needs the proprio encoder (proprio_dim > 0), got ",
               c.proprio_dim);
-  WBWAM_CHECK(v.freq_dim % 2 == 0 && v.attn_head_dim % 2 == 0, "official config: expected even freq_dim and attn_head_dim, got ",
-              v.freq_dim, " and ", v.attn_head_dim);
+  WBWAM_CHECK(v.freq_dim % 2 == 0 && v.attn_head_dim % 2 == 0,
+              "official config: expected even freq_dim and attn_head_dim, got ", v.freq_dim, " and ", v.attn_head_dim);
   model::mot_config m;
   m.video_dim = v.hidden_dim;
   m.video_ffn = v.ffn_dim;
@@ -335,13 +343,13 @@ void import_official(const io::safetensors_file& file, const official_config& c,
   std::vector<Scalar> buf;
   for (std::size_t i = 0; i < maps.size(); ++i) {
     const auto& m = maps[i];
-    WBWAM_CHECK(file.contains(m.official_name), "import_official: tensor '", m.official_name, "' (wbwam '", m.wbwam_name,
-                "') is missing from the checkpoint");
+    WBWAM_CHECK(file.contains(m.official_name), "import_official: tensor '", m.official_name, "' (wbwam '",
+                m.wbwam_name, "') is missing from the checkpoint");
     const auto& t = file.tensor(m.official_name);
     const auto fs = detail::file_shape(t);
-    WBWAM_CHECK(fs == m.official_shape, "import_official: tensor '", m.official_name, "' has shape ", nn::shape_string(fs),
-                " in the checkpoint, the official config expects ", nn::shape_string(m.official_shape), " (wbwam '",
-                m.wbwam_name, "')");
+    WBWAM_CHECK(fs == m.official_shape, "import_official: tensor '", m.official_name, "' has shape ",
+                nn::shape_string(fs), " in the checkpoint, the official config expects ",
+                nn::shape_string(m.official_shape), " (wbwam '", m.wbwam_name, "')");
     used.insert(m.official_name);
     const auto& p = reg[i];
     staged.emplace_back(p.value.rows(), p.value.cols());
@@ -354,14 +362,17 @@ void import_official(const io::safetensors_file& file, const official_config& c,
     }
   }
   for (const auto& t : file.tensors())
-    WBWAM_CHECK(used.count(t.name) != 0, "import_official: tensor '", t.name, "' ", nn::shape_string(detail::file_shape(t)),
-                " in the checkpoint has no wbwam parameter (a module wbwam's MoT does not have, or a config that does not "
-                "match the checkpoint)");
+    WBWAM_CHECK(
+        used.count(t.name) != 0, "import_official: tensor '", t.name, "' ", nn::shape_string(detail::file_shape(t)),
+        " in the checkpoint has no wbwam parameter (a module wbwam's MoT does not have, or a config that does not "
+        "match the checkpoint)");
   for (std::size_t i = 0; i < reg.size(); ++i) reg[i].value = std::move(staged[i]);
 }
 
 template <class Scalar>
-official_config import_official(const std::string& path, nn::parameter_registry<Scalar>& reg, std::optional<index_t> num_heads) {
+official_config import_official(const std::string& path,
+                                nn::parameter_registry<Scalar>& reg,
+                                std::optional<index_t> num_heads) {
   const auto file = io::safetensors_file::read(path);
   const auto c = official_config_of(file, num_heads);
   import_official(file, c, reg);
@@ -378,7 +389,8 @@ std::vector<unsigned char> serialize_official(const nn::parameter_registry<Scala
   std::uint64_t offset = 0;
   for (std::size_t i = 0; i < maps.size(); ++i) {
     const auto& p = reg[i];
-    WBWAM_CHECK(p.value.allFinite(), "export_official: parameter '", p.name, "' holds NaN or inf; refusing to write it");
+    WBWAM_CHECK(p.value.allFinite(), "export_official: parameter '", p.name,
+                "' holds NaN or inf; refusing to write it");
     const std::uint64_t nbytes = static_cast<std::uint64_t>(p.numel()) * 4;
     header[maps[i].official_name] = {
         {"dtype", "F32"}, {"shape", maps[i].official_shape}, {"data_offsets", {offset, offset + nbytes}}};
@@ -419,12 +431,7 @@ void export_official(const std::string& path, const nn::parameter_registry<Scala
 
 namespace detail {
 template <class Scalar, bool ToTokens>
-void patch_copy(const official_config& c,
-                Scalar* lat,
-                Scalar* tok,
-                index_t frames,
-                index_t height,
-                index_t width) {
+void patch_copy(const official_config& c, Scalar* lat, Scalar* tok, index_t frames, index_t height, index_t width) {
   const index_t C = c.video.in_dim, kt = c.video.patch_size[0], kh = c.video.patch_size[1], kw = c.video.patch_size[2];
   const index_t F = frames / kt, H = height / kh, W = width / kw, P = kt * kh * kw * C, THW = frames * height * width;
   for (index_t f = 0; f < F; ++f)
@@ -445,14 +452,15 @@ void patch_copy(const official_config& c,
 }
 inline void check_grid(const official_config& c, index_t frames, index_t height, index_t width, const char* who) {
   const auto& p = c.video.patch_size;
-  WBWAM_CHECK(frames > 0 && height > 0 && width > 0 && frames % p[0] == 0 && height % p[1] == 0 && width % p[2] == 0, who,
-              ": expected a latent grid divisible by the patch (", p[0], ", ", p[1], ", ", p[2], "), got ", frames, "x",
-              height, "x", width);
+  WBWAM_CHECK(frames > 0 && height > 0 && width > 0 && frames % p[0] == 0 && height % p[1] == 0 && width % p[2] == 0,
+              who, ": expected a latent grid divisible by the patch (", p[0], ", ", p[1], ", ", p[2], "), got ", frames,
+              "x", height, "x", width);
 }
 }  // namespace detail
 
 template <class Scalar>
-nn::matrix<Scalar> patchify(const official_config& c, nn::cref<Scalar> latents, index_t frames, index_t height, index_t width) {
+nn::matrix<Scalar> patchify(
+    const official_config& c, nn::cref<Scalar> latents, index_t frames, index_t height, index_t width) {
   detail::check_grid(c, frames, height, width, "interop::patchify");
   nn::check_shape(latents, c.video.in_dim, frames * height * width, "interop::patchify latents [C, T*H*W]");
   const auto& p = c.video.patch_size;
@@ -463,7 +471,8 @@ nn::matrix<Scalar> patchify(const official_config& c, nn::cref<Scalar> latents, 
 }
 
 template <class Scalar>
-nn::matrix<Scalar> unpatchify(const official_config& c, nn::cref<Scalar> tokens, index_t frames, index_t height, index_t width) {
+nn::matrix<Scalar> unpatchify(
+    const official_config& c, nn::cref<Scalar> tokens, index_t frames, index_t height, index_t width) {
   detail::check_grid(c, frames, height, width, "interop::unpatchify");
   const auto& p = c.video.patch_size;
   nn::check_shape(tokens, (frames / p[0]) * (height / p[1]) * (width / p[2]), c.patch_features(),
