@@ -5,3 +5,4 @@
 #include "wbwam/render/camera.hpp"
 #include "wbwam/render/rasterizer.hpp"
 #include "wbwam/render/scene.hpp"
+#include "wbwam/render/window.hpp"
