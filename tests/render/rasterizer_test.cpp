@@ -166,7 +166,7 @@ TEST(RenderRasterizer, FloorShiftsRightWhenTheRootYawsLeft) {
 }
 
 // The texture is fixed in the world: a step forward by the texture's period along x (marker every 4
-// tiles of 0.25 m → 1 m) gives the same floor image, half a period does not; a squat (the root
+// tiles of 0.5 m → 2 m) gives the same floor image, a quarter period does not; a squat (the root
 // lower) makes the tiles larger (fewer horizontal tile edges in the image).
 TEST(RenderRasterizer, FloorIsFixedInTheWorldWhenTheRootStepsOrSquats) {
   G1 model;
@@ -176,9 +176,10 @@ TEST(RenderRasterizer, FloorIsFixedInTheWorldWhenTheRootStepsOrSquats) {
   s.draw_robot = false;
   render::root_pose root;
   const auto f0 = r.render(Q::Zero(), root, s);
-  root.position.x() += 1.0;
+  const double period = s.floor.tile * s.floor.marker_every;
+  root.position.x() += period;
   const auto f1 = r.render(Q::Zero(), root, s);
-  root.position.x() -= 0.5;
+  root.position.x() -= 0.75 * period;
   const auto fh = r.render(Q::Zero(), root, s);
   std::size_t same1 = 0, sameh = 0;
   for (std::size_t k = 0; k < f0.size(); ++k) same1 += f0[k] == f1[k], sameh += f0[k] == fh[k];
@@ -196,9 +197,12 @@ TEST(RenderRasterizer, FloorIsFixedInTheWorldWhenTheRootStepsOrSquats) {
     return n;
   };
   root = render::root_pose{};
-  root.position.z() = 0.45;
+  const double h0 = r.camera_pose().p.z();
+  root.position.z() = 0.35;
   const auto fs = r.render(Q::Zero(), root, s);
-  EXPECT_LT(double(edges(fs)), 0.8 * double(edges(f0)));
+  const double hs = r.camera_pose().p.z();
+  // the floor seen through a fixed field of view scales with the camera height: edges ∝ h
+  EXPECT_NEAR(double(edges(fs)) / double(edges(f0)), hs / h0, 0.1) << edges(fs) << " vs " << edges(f0);
 }
 
 TEST(RenderRasterizer, SphereInFrontOccludesTheBox) {

@@ -27,7 +27,7 @@ struct colour {
 /// step of the robot moves an unambiguous pattern (docs/render.md §2).
 struct floor_texture {
   bool enabled = true;
-  double tile = 0.25;  ///< [m]
+  double tile = 0.5;  ///< [m]; at 32 × 32 a tile 1.6 m ahead spans about 7 px
   int marker_every = 4;
   colour light{0.80, 0.77, 0.70};
   colour dark{0.28, 0.32, 0.40};
