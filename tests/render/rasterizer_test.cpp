@@ -248,6 +248,30 @@ TEST(RenderRasterizer, ObjectBehindTheCameraIsNotDrawn) {
   EXPECT_GT(cv.at(16, 16)[0], 2 * cv.at(16, 16)[1]);
 }
 
+// Looking up (root pitched back 1 rad: the camera axis 0.17 rad above the horizon) the top row's
+// right half is sky, unshaded, the bottom row floor; a huge box far to the side (vertices projecting far outside
+// the image) is clipped to the image without trouble.
+TEST(RenderRasterizer, SkyAboveTheHorizonAndHugeOffscreenGeometry) {
+  G1 model;
+  render::head_camera_renderer<G1> r(model, render::d435_colour_camera(32, 32));
+  render::scene s;
+  s.draw_robot = false;
+  render::root_pose root;
+  root.pitch = -1.0;
+  s.boxes.push_back({Eigen::Vector3d(2.0, 500.0, 1.5), Eigen::Matrix3d::Identity(), Eigen::Vector3d(1.5, 499.0, 1.5), {0, 1, 0}});
+  const auto img = r.render(Q::Zero(), root, s);
+  const image_view iv{img, 32};
+  for (int j = 16; j < 32; ++j) {  // the right half (the box is on the left)
+    EXPECT_EQ(iv.at(0, j)[0], std::lround(0.62 * 255));
+    EXPECT_EQ(iv.at(0, j)[1], std::lround(0.74 * 255));
+    EXPECT_EQ(iv.at(0, j)[2], std::lround(0.86 * 255));
+  }
+  EXPECT_NE(iv.at(31, 16)[2], std::lround(0.86 * 255));  // floor at the bottom
+  // the box (x in [0.5, 3.5], y in [1, 999], z in [0, 3] m) is met by the ray 34.5° to the left at
+  // x ≈ 1/tan 34.5° ≈ 1.46 m, about 1.5 m high: the left edge of the middle row is green
+  EXPECT_GT(iv.at(16, 0)[1], 2 * iv.at(16, 0)[0]);
+}
+
 TEST(RenderRasterizer, BadInputIsAClearError) {
   G1 model;
   render::head_camera_renderer<G1> r(model);

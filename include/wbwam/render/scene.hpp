@@ -29,6 +29,7 @@ struct floor_texture {
   bool enabled = true;
   double tile = 0.5;  ///< [m]; at 32 × 32 a tile 1.6 m ahead spans about 7 px
   int marker_every = 4;
+  double max_distance = 100.0;  ///< [m] from the camera; farther floor is drawn as sky (no horizon aliasing)
   colour light{0.80, 0.77, 0.70};
   colour dark{0.28, 0.32, 0.40};
   colour marker{0.35, 0.62, 0.38};

@@ -51,8 +51,10 @@ inline void rasterizer::render(const transform<double>& X_world_link, const scen
               "x3 = ", frame_bytes(), " bytes, got ", rgb.size());
   WBWAM_CHECK(X_world_link.R.allFinite() && X_world_link.p.allFinite(),
               "render: expected a finite camera pose, got p = (", X_world_link.p.transpose(), ")");
-  WBWAM_CHECK(!s.floor.enabled || (std::isfinite(s.floor.tile) && s.floor.tile > 0),
-              "render: expected a positive floor tile size, got ", s.floor.tile);
+  WBWAM_CHECK(!s.floor.enabled || (std::isfinite(s.floor.tile) && s.floor.tile > 0 &&
+                                    std::isfinite(s.floor.max_distance) && s.floor.max_distance > 0),
+              "render: expected a positive floor tile size and max_distance, got ", s.floor.tile, ", ",
+              s.floor.max_distance);
   const Eigen::Matrix3d R = X_world_link.R * link_from_optical();  // world from optical
   const Eigen::Vector3d& o = X_world_link.p;
   const double inv_ss = 1.0 / double(ss_);
@@ -66,9 +68,9 @@ inline void rasterizer::render(const transform<double>& X_world_link, const scen
       const Eigen::Vector3d d = R * Eigen::Vector3d((u - camera_.cx) / camera_.fx, (v - camera_.cy) / camera_.fy, 1.0);
       Eigen::Vector3d c = sky;
       double z = std::numeric_limits<double>::infinity();
-      if (s.floor.enabled && o.z() > 0 && d.z() < 0) {
-        const double t = -o.z() / d.z();  // optical depth, since d_opt.z = 1
-        const Eigen::Vector3d p = o + t * d;
+      const double t = (s.floor.enabled && o.z() > 0 && d.z() < 0) ? -o.z() / d.z() : 0.0;  // optical depth
+      const Eigen::Vector3d p = o + t * d;
+      if (t > 0 && (p - o).norm() <= s.floor.max_distance) {
         const colour& a = detail::floor_albedo(s.floor, p.x(), p.y());
         c = Eigen::Vector3d(a.r, a.g, a.b).cwiseProduct(floor_shade);
         z = t;
@@ -133,8 +135,11 @@ inline void rasterizer::fill(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
   const double fminy = std::min({y0, y1, y2}), fmaxy = std::max({y0, y1, y2});
   if (fmaxx < 0 || fmaxy < 0 || fminx > W_ || fminy > H_) return;
   // sub-pixel x has its centre at x + 0.5
-  const int jx0 = std::max(0, int(std::ceil(fminx - 0.5))), jx1 = std::min(W_ - 1, int(std::floor(fmaxx - 0.5)));
-  const int jy0 = std::max(0, int(std::ceil(fminy - 0.5))), jy1 = std::min(H_ - 1, int(std::floor(fmaxy - 0.5)));
+  // (clamped in double first, so a far-off-screen vertex cannot overflow the int conversion)
+  const auto lo = [](double v, int n) { return int(std::ceil(std::clamp(v - 0.5, -1.0, double(n)))); };
+  const auto hi = [](double v, int n) { return int(std::floor(std::clamp(v - 0.5, -1.0, double(n)))); };
+  const int jx0 = std::max(0, lo(fminx, W_)), jx1 = std::min(W_ - 1, hi(fmaxx, W_));
+  const int jy0 = std::max(0, lo(fminy, H_)), jy1 = std::min(H_ - 1, hi(fmaxy, H_));
   for (int y = jy0; y <= jy1; ++y)
     for (int x = jx0; x <= jx1; ++x) {
       const double px = x + 0.5, py = y + 0.5;
