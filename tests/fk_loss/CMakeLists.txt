@@ -17,6 +17,6 @@ if(TARGET wbwam::urdf)
     add_test(NAME fk_loss_cli_missing_input
              COMMAND wbwam_cli fk-loss --input ${CMAKE_CURRENT_SOURCE_DIR}/data/does_not_exist.json)
     set_tests_properties(fk_loss_cli_missing_input PROPERTIES
-      PASS_REGULAR_EXPRESSION "expected a readable JSON file" LABELS unit)
+      PASS_REGULAR_EXPRESSION "cannot open .*does_not_exist.json.*expected a readable regular file" LABELS unit)
   endif()
 endif()

@@ -165,7 +165,7 @@ TEST(Safetensors, RejectsMalformedFiles) {
   expect_rejected(make_file(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},)"
                             R"("a":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})",
                             two),
-                  "duplicate tensor name 'a'");
+                  "duplicate key 'a'");
   expect_rejected(make_file(R"({"__metadata__":{"k":3},"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", two),
                   "expected a string");
   // NaN / inf values are rejected when the values are read, naming the tensor.

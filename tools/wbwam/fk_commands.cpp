@@ -51,6 +51,11 @@ int print_fk(const Model& model, const Eigen::VectorXd& q, const std::vector<std
     for (int f = 0; f < model.n_frames(); ++f) ids.push_back(f);
   typename Model::data_type data(model);
   wbwam::forward_kinematics(model, data, q);
+  for (const int id : ids) {  // never print inf / nan as a pose
+    const wbwam::transform<double>& X = data.X_root_frame[std::size_t(id)];
+    WBWAM_CHECK(X.p.allFinite() && X.R.allFinite(), "fk: the pose of frame '", model.frame_name(id),
+                "' is not finite; refusing to print it");
+  }
   out << std::setprecision(17);
   out << "{\n  \"model\": " << json_string(model.name()) << ",\n  \"root_frame\": " << json_string(model.frame_name(0))
       << ",\n  \"order\": " << json_string(order) << ",\n  \"frames\": [\n";
@@ -65,10 +70,17 @@ int print_fk(const Model& model, const Eigen::VectorXd& q, const std::vector<std
   return 0;
 }
 
+/// The largest accepted |q| [rad]: two turns. Beyond it an angle is a unit error or garbage (and
+/// sin/cos of 1e300 are finite but meaningless).
+constexpr double max_abs_q = 4 * 3.14159265358979323846;
+
 /// q in the model's order; `--order isaaclab` is only meaningful for the G1's 29 joints.
 Eigen::VectorXd configuration(const std::vector<double>& values, int nq, const std::string& order) {
   WBWAM_CHECK(order == "sdk" || order == "isaaclab", "--order: expected 'sdk' or 'isaaclab', got '", order, "'");
   WBWAM_CHECK_SIZE(int(values.size()), nq, "--q: number of joint angles");
+  for (std::size_t i = 0; i < values.size(); ++i)
+    WBWAM_CHECK(std::abs(values[i]) <= max_abs_q, "--q item ", i + 1, ": expected a joint angle in [-4 pi, 4 pi] rad (",
+                max_abs_q, "), got ", values[i], " (degrees instead of radians?)");
   Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(values.data(), Eigen::Index(values.size()));
   if (order == "isaaclab") {
     Eigen::VectorXd sdk(q.size());

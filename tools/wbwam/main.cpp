@@ -50,6 +50,12 @@ double parse_double(const std::string& text, const std::string& what) {
   return v;
 }
 
+namespace {
+std::string concat_item(const std::string& key, std::size_t index) {
+  return "--" + key + " item " + std::to_string(index + 1);
+}
+}  // namespace
+
 double arguments::get_double(const std::string& key, double fallback) const {
   return has(key) ? parse_double(get(key), "--" + key) : fallback;
 }
@@ -65,11 +71,21 @@ long arguments::get_long(const std::string& key, long fallback) const {
 }
 
 std::vector<double> arguments::get_doubles(const std::string& key) const {
+  // Split on every comma, so an empty item (",1", "1,,2", a trailing "1,") is an error, not dropped.
+  const std::string& text = get(key);
+  WBWAM_CHECK(!text.empty(), "--", key, ": expected a comma-separated list of numbers, got nothing");
   std::vector<double> out;
-  std::stringstream ss(get(key));
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(parse_double(item, "--" + key));
-  WBWAM_CHECK(!out.empty(), "--", key, ": expected a comma-separated list of numbers, got nothing");
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = text.find(',', start);
+    const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    WBWAM_CHECK(!item.empty(), "--", key, ": expected a number at item ", out.size() + 1,
+                " of the comma-separated list, got an empty item in '", text.substr(0, 80),
+                text.size() > 80 ? "...'" : "'", comma == std::string::npos ? " (a trailing comma?)" : "");
+    out.push_back(parse_double(item, concat_item(key, out.size())));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
   return out;
 }
 
@@ -98,10 +114,15 @@ int main(int argc, char** argv) {
   for (const auto& c : commands) {
     if (c.name != name) continue;
     try {
-      arguments args(std::vector<std::string>(argv + 2, argv + argc));
+      std::vector<std::string> rest(argv + 2, argv + argc);
+      if (name == "inspect" && !rest.empty() && rest[0].rfind("--", 0) != 0) rest.insert(rest.begin(), "--path");
+      arguments args(rest);
       return c.run(args, std::cout);
     } catch (const std::exception& e) {
       std::cerr << e.what() << "\n";
+      return 1;
+    } catch (...) {
+      std::cerr << "wbwam " << name << ": unexpected error (not a std::exception)\n";
       return 1;
     }
   }

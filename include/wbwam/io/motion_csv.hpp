@@ -5,9 +5,10 @@
 // A clip file is one header row with exactly the 36 names of `motion_csv_columns`, then one row per
 // frame: t [s] (= frame / fps, uniform step, t₀ = 0), the 29 body joints [rad] in Unitree SDK order,
 // root_roll, root_pitch [rad], root_yaw_rate [rad/s], root_x, root_y, root_z [m].
-// Nothing is dropped or repaired: a wrong header, a row with another column count, a field that is
+// A UTF-8 byte-order mark at the start is skipped (spreadsheet programs write one); nothing else is
+// dropped or repaired: a wrong header, a row with another column count, a field that is
 // not one finite number, a blank line between rows, or a time column that is not uniform and strictly
-// increasing is a wbwam::error naming the file, the line (1-based, the header is line 1), the column,
+// increasing, a value outside the bounds of motion_csv_options, is a wbwam::error naming the file, the line (1-based, the header is line 1), the column,
 // what was expected and what came.
 #pragma once
 
@@ -57,6 +58,14 @@ struct motion_csv_options {
   std::optional<double> expected_fps;
   /// If set, the clip must have exactly this many frames (clips.csv's `frames`).
   std::optional<index_t> expected_frames;
+  /// Largest accepted |value| of the 29 joint angles and root_roll, root_pitch [rad]: one turn. A
+  /// larger value is a unit error (degrees) or garbage, reported with its file, line and column
+  /// rather than later as an overflow in the stats.
+  double max_abs_angle = 6.283185307179586;
+  /// Largest accepted |root_yaw_rate| [rad/s] (the shipped clips reach 9.6).
+  double max_abs_yaw_rate = 100.0;
+  /// Largest accepted |root_x|, |root_y|, |root_z| [m].
+  double max_abs_position = 1e4;
 };
 
 /// Parse a clip from text; `name` is used in every error message and stored in the clip.
@@ -77,11 +86,13 @@ struct motion_clip_entry {
 /// a quote inside an unquoted field is literal, as Python's csv module reads it)
 /// whose header has at least the columns file, fps, frames, motion_type and label (by name, any
 /// order, each once); every row must have the header's column count, fps > 0, frames an integer ≥ 2,
-/// file and label non-empty, file names unique. Errors name the source, line and column.
+/// file and label non-empty, file names unique, every file a relative path inside the folder (no
+/// leading '/', no '..' component, no '\\'). Errors name the source, line and column.
 inline std::vector<motion_clip_entry> parse_motion_index(std::string_view text, std::string_view name);
 inline std::vector<motion_clip_entry> load_motion_index(const std::string& path);
 
-/// `dir + "/" + entry.file`, checked against the entry's fps and frame count.
+/// `dir + "/" + entry.file`, checked against the entry's fps and frame count; the path must stay
+/// inside `dir`, also after resolving symlinks.
 inline motion_clip load_motion_clip(const std::string& dir,
                                     const motion_clip_entry& entry,
                                     double time_tolerance = motion_csv_options{}.time_tolerance);

@@ -17,7 +17,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <string_view>
 #include <limits>
 #include <map>
 #include <string>
@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "wbwam/io/detail/safetensors_parse.hpp"
+#include "wbwam/io/file.hpp"
 #include "wbwam/nn/parameters.hpp"
 
 namespace wbwam::io {
@@ -46,16 +47,17 @@ class safetensors_file {
     return f;
   }
 
-  /// Read and parse a file from disk.
+  /// Read and parse a file from disk: a regular file of at most `limits.max_file_bytes` (io/file.hpp).
+  /// Every error names the path.
   static safetensors_file read(const std::string& path, const safetensors_limits& limits = {}) {
-    std::ifstream in(path, std::ios::binary | std::ios::ate);
-    WBWAM_CHECK(in.good(), "safetensors: cannot open '", path, "' for reading");
-    const auto size = static_cast<std::size_t>(in.tellg());
-    std::vector<unsigned char> bytes(size);
-    in.seekg(0);
-    in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size));
-    WBWAM_CHECK(in.good() || size == 0, "safetensors: failed to read ", size, " bytes from '", path, "'");
-    return parse(std::move(bytes), limits);
+    const std::string text = read_input_file(path, "safetensors file", file_limits{limits.max_file_bytes});
+    std::vector<unsigned char> bytes(text.begin(), text.end());
+    try {
+      return parse(std::move(bytes), limits);
+    } catch (const error& e) {
+      ::wbwam::detail::raise(::wbwam::detail::concat("safetensors file '", path, "': ",
+                                                     std::string_view(e.what()).substr(7)));  // drop "wbwam: "
+    }
   }
 
   /// The "__metadata__" entries (empty when absent).
@@ -74,6 +76,9 @@ class safetensors_file {
     WBWAM_CHECK(it != index_.end(), "safetensors: no tensor named '", name, "' in the file");
     return tensors_[it->second];
   }
+
+  /// The raw little-endian bytes of `t` in the file: [data(t), data(t) + t.end - t.begin).
+  const unsigned char* data(const safetensors_tensor& t) const { return bytes_.data() + data_begin_ + t.begin; }
 
   /// Convert the values of `t` into dst[0 .. numel) as Scalar; NaN/inf throws naming the tensor.
   template <class Scalar>
@@ -148,10 +153,8 @@ void save_safetensors(const std::string& path,
                       const std::map<std::string, std::string>& metadata = {},
                       dtype type = dtype::f32) {
   const auto bytes = serialize_safetensors(reg, metadata, type);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  WBWAM_CHECK(out.good(), "safetensors: cannot open '", path, "' for writing");
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  WBWAM_CHECK(out.good(), "safetensors: failed to write ", bytes.size(), " bytes to '", path, "'");
+  write_file_atomically(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+                        "safetensors file");
 }
 
 struct load_options {

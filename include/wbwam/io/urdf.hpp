@@ -17,6 +17,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include "wbwam/config.hpp"
+#include "wbwam/io/file.hpp"
 #include "wbwam/io/detail/urdf_scan.hpp"
 #include "wbwam/io/detail/urdf_validate.hpp"
 #include "wbwam/kinematics/description.hpp"
@@ -196,20 +197,7 @@ inline robot_description parse_urdf(std::string_view xml, const urdf_limits& lim
 }
 
 inline robot_description load_urdf_file(const std::string& path, const urdf_limits& limits) {
-  std::error_code ec;
-  WBWAM_CHECK(std::filesystem::is_regular_file(path, ec), "URDF file '", path,
-              "': expected an existing regular file, got none (missing, a directory or unreadable)");
-  std::ifstream in(path, std::ios::binary);
-  WBWAM_CHECK(in.good(), "URDF file '", path, "': expected a readable file, got none (missing or unreadable)");
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  WBWAM_CHECK(size >= 0, "URDF file '", path, "': expected a regular file, could not determine its size");
-  WBWAM_CHECK(static_cast<std::size_t>(size) <= limits.max_bytes, "URDF file '", path, "': expected at most ",
-              limits.max_bytes, " bytes, got ", size);
-  in.seekg(0, std::ios::beg);
-  std::string text(static_cast<std::size_t>(size), '\0');
-  in.read(text.data(), size);
-  WBWAM_CHECK(in.gcount() == size, "URDF file '", path, "': expected ", size, " bytes, read ", in.gcount());
+  const std::string text = io::read_input_file(path, "URDF file", io::file_limits{limits.max_bytes});
   try {
     return parse_urdf(text, limits);
   } catch (const error& e) {

@@ -2,7 +2,14 @@
 // MoT checkpoints: the safetensors weights (io/safetensors.hpp) plus, in "__metadata__", the model
 // config, the action normalizer (mode and stats) and the action layout name, so that a checkpoint
 // is self-describing and loading refuses a file made for another architecture.
+//
+// Integrity (docs/model.md "Checkpoints"): "wbwam.tensor_crc32" holds, for every tensor, the CRC-32
+// (zlib.crc32) of its raw bytes in the file as 8 lowercase hex digits, in a JSON object
+// {"name": "1a2b3c4d", ...}. Loading recomputes every CRC before a weight is touched: a missing or
+// extra entry, or a mismatch (a flipped bit), is an error naming the tensor.
 #pragma once
+
+#include <cstdio>
 
 #include <map>
 #include <nlohmann/json.hpp>
@@ -11,8 +18,11 @@
 #include <string>
 #include <string_view>
 
+#include "wbwam/io/detail/crc32.hpp"
+#include "wbwam/io/json.hpp"
 #include "wbwam/io/safetensors.hpp"
 #include "wbwam/io/stats_json.hpp"
+#include "wbwam/layout/g1_wuji.hpp"
 #include "wbwam/model/mot.hpp"
 
 namespace wbwam::model {
@@ -24,6 +34,7 @@ inline constexpr const char* config = "wbwam.mot_config";            ///< JSON o
 inline constexpr const char* layout = "wbwam.layout";                ///< action layout name, e.g. "g1_wuji"
 inline constexpr const char* norm_mode = "wbwam.normalizer.mode";    ///< to_string(norm_mode), if stats are stored
 inline constexpr const char* norm_stats = "wbwam.normalizer.stats";  ///< stats_to_json, if stats are stored
+inline constexpr const char* tensor_crc32 = "wbwam.tensor_crc32";    ///< {"tensor": "crc32 hex"}, every tensor
 }  // namespace checkpoint_keys
 
 inline constexpr const char* checkpoint_format = "wbwam-mot-1";
@@ -65,13 +76,12 @@ inline std::string mot_config_to_json(const mot_config& c) {
 
 /// Parse mot_config_to_json's output; every field must be present with the right type.
 inline mot_config mot_config_from_json(std::string_view text) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text.begin(), text.end());
-  } catch (const nlohmann::json::exception& e) {
-    throw error(std::string("checkpoint: the model config is not valid JSON: ") + e.what());
-  }
-  WBWAM_CHECK(j.is_object(), "checkpoint: expected the model config to be a JSON object, got ", j.type_name());
+  const nlohmann::json j = io::parse_json_strict(text, "checkpoint: the model config");
+  WBWAM_CHECK(j.is_object(), "checkpoint: expected the model config to be a JSON object, got ", io::json_shown(j));
+  io::check_keys(j,
+                 {"video_dim", "video_ffn", "action_dim", "action_ffn", "heads", "head_dim", "layers",
+                  "latent_channels", "action_channels", "proprio_dim", "text_dim", "freq_dim", "eps", "rope_theta"},
+                 "checkpoint: the model config");
   mot_config c;
   auto read = [&](const char* name, auto& field) {
     using T = std::remove_reference_t<decltype(field)>;
@@ -79,9 +89,9 @@ inline mot_config mot_config_from_json(std::string_view text) {
     const auto& v = j[name];
     if constexpr (std::is_integral_v<T>)
       WBWAM_CHECK(v.is_number_integer(), "checkpoint: model config field '", name, "': expected an integer, got ",
-                  v.dump());
+                  io::json_shown(v));
     else
-      WBWAM_CHECK(v.is_number(), "checkpoint: model config field '", name, "': expected a number, got ", v.dump());
+      WBWAM_CHECK(v.is_number(), "checkpoint: model config field '", name, "': expected a number, got ", io::json_shown(v));
     field = v.get<T>();
   };
   read("video_dim", c.video_dim);
@@ -123,6 +133,10 @@ inline void check_config_matches(const mot_config& model, const mot_config& file
       model);
 }
 
+/// Everything of a checkpoint but the weights, validated without a model: the format, every
+/// tensor's CRC-32, the config's JSON, the layout name, the normalizer mode against its stats.
+inline checkpoint_info read_checkpoint_info(const io::safetensors_file& file);
+
 /// The "__metadata__" of a checkpoint of a model with config `c`.
 inline std::map<std::string, std::string> checkpoint_metadata(const mot_config& c, const checkpoint_info& info) {
   std::map<std::string, std::string> m{{checkpoint_keys::format, checkpoint_format},
@@ -135,31 +149,135 @@ inline std::map<std::string, std::string> checkpoint_metadata(const mot_config& 
   return m;
 }
 
-/// Save the weights of `net` (all of `reg`) with the checkpoint metadata.
+/// The action layouts a checkpoint may name, with their padded width (the model's action_channels).
+/// "" means "no named layout" (nothing is checked against it).
+inline std::optional<index_t> known_layout_dim(std::string_view name) {
+  if (name == "g1_wuji") return index_t(g1_wuji_layout::dim);
+  return std::nullopt;
+}
+
+/// Throws unless `layout` is "" or a known layout whose width is the model's action_channels, and
+/// the action stats (if any) carry the same layout and are at most that wide.
+inline void check_layout(std::string_view layout, const mot_config& c, const std::optional<normalization_stats>& stats) {
+  if (!layout.empty()) {
+    const std::optional<index_t> dim = known_layout_dim(layout);
+    WBWAM_CHECK(dim.has_value(), "checkpoint: unknown action layout '", layout.substr(0, 60),
+                "' (expected \"g1_wuji\" or \"\")");
+    WBWAM_CHECK(*dim == c.action_channels, "checkpoint: layout '", layout, "' has ", *dim,
+                " action dims, the model config has action_channels ", c.action_channels);
+  }
+  if (stats) {
+    WBWAM_CHECK(stats->layout == layout, "checkpoint: the action stats are for layout '", stats->layout.substr(0, 60),
+                "', the checkpoint's layout is '", layout, "'");
+    WBWAM_CHECK(stats->dim <= c.action_channels, "checkpoint: the action stats are ", stats->dim,
+                " dims wide, the model has only ", c.action_channels, " action channels");
+  }
+}
+
+namespace detail {
+
+inline std::string crc_hex(std::uint32_t crc) {
+  char buf[9];
+  std::snprintf(buf, sizeof buf, "%08x", static_cast<unsigned>(crc));
+  return buf;
+}
+
+/// CRC-32 of the bytes serialize_safetensors writes for `value` in dtype `type`.
+template <class Scalar>
+std::uint32_t serialized_crc32(const nn::matrix<Scalar>& value, io::dtype type) {
+  std::uint32_t crc = 0;
+  for (index_t i = 0; i < value.size(); ++i) {
+    unsigned char b[8];
+    if (type == io::dtype::f32) {
+      const auto f = static_cast<float>(value.data()[i]);
+      std::memcpy(b, &f, 4);
+      crc = io::detail::crc32_update(crc, b, 4);
+    } else {
+      const auto d = static_cast<double>(value.data()[i]);
+      std::memcpy(b, &d, 8);
+      crc = io::detail::crc32_update(crc, b, 8);
+    }
+  }
+  return crc;
+}
+
+}  // namespace detail
+
+/// The value of "wbwam.tensor_crc32" for the registry written in dtype `type`.
+template <class Scalar>
+std::string tensor_checksums(const nn::parameter_registry<Scalar>& reg, io::dtype type) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& p : reg) j[p.name] = detail::crc_hex(detail::serialized_crc32(p.value, type));
+  return j.dump();
+}
+
+/// Recomputes the CRC-32 of every tensor of `file` and compares it with "wbwam.tensor_crc32".
+/// Throws naming the first tensor without an entry, an entry without a tensor, or a mismatch.
+/// Returns the number of tensors verified.
+inline std::size_t verify_tensor_checksums(const io::safetensors_file& file) {
+  const auto& md = file.metadata();
+  const auto it = md.find(checkpoint_keys::tensor_crc32);
+  WBWAM_CHECK(it != md.end(), "checkpoint: expected metadata '", checkpoint_keys::tensor_crc32,
+              "' (a CRC-32 per tensor), the file has none (written by an older wbwam or another tool?)");
+  const nlohmann::json j = io::parse_json_strict(it->second, "checkpoint: metadata 'wbwam.tensor_crc32'");
+  WBWAM_CHECK(j.is_object(), "checkpoint: metadata '", checkpoint_keys::tensor_crc32,
+              "': expected a JSON object {tensor: crc32}, got ", io::json_shown(j));
+  for (const auto& t : file.tensors()) {
+    const auto e = j.find(t.name);
+    WBWAM_CHECK(e != j.end(), "checkpoint: tensor '", t.name, "' has no CRC-32 in '", checkpoint_keys::tensor_crc32,
+                "'");
+    WBWAM_CHECK(e->is_string(), "checkpoint: '", checkpoint_keys::tensor_crc32, "' of tensor '", t.name,
+                "': expected 8 hex digits, got ", io::json_shown(*e));
+    const std::string want = e->get<std::string>();
+    const std::string got = detail::crc_hex(io::detail::crc32_update(0, file.data(t), t.end - t.begin));
+    WBWAM_CHECK(want == got, "checkpoint: tensor '", t.name, "': CRC-32 mismatch: the metadata says ",
+                want.substr(0, 16), ", the data has ", got, " (the file is corrupted)");
+  }
+  for (auto e = j.begin(); e != j.end(); ++e)
+    WBWAM_CHECK(file.contains(e.key()), "checkpoint: '", checkpoint_keys::tensor_crc32, "' names tensor '",
+                e.key().substr(0, 60), "', which the file does not have");
+  return file.tensors().size();
+}
+
+/// Save the weights of `net` (all of `reg`) with the checkpoint metadata and the per-tensor CRC-32.
+/// Written through a temporary file and a rename (io/file.hpp).
 template <class Scalar>
 void save_checkpoint(const std::string& path,
                      const nn::parameter_registry<Scalar>& reg,
                      const mot<Scalar>& net,
                      const checkpoint_info& info,
                      io::dtype type = io::dtype::f32) {
-  io::save_safetensors(path, reg, checkpoint_metadata(net.config(), info), type);
+  check_layout(info.layout, net.config(), info.action_stats);
+  auto md = checkpoint_metadata(net.config(), info);
+  md[checkpoint_keys::tensor_crc32] = tensor_checksums(reg, type);
+  io::save_safetensors(path, reg, md, type);
 }
 
-/// Check a parsed checkpoint against `net` (format, config field by field, normalizer mode vs its
-/// stats), then load its weights into `reg`. Nothing is overwritten when a check fails. Returns the
-/// layout and normalizer stats the file carries.
+/// Check a parsed checkpoint (format, every tensor's CRC-32, the layout name, config field by
+/// field against `net`, normalizer mode vs its stats, the stats' layout and width), then load its
+/// weights into `reg`. Nothing is overwritten when a check fails. Returns the layout and
+/// normalizer stats the file carries.
 template <class Scalar>
 checkpoint_info load_checkpoint(const io::safetensors_file& file,
                                 nn::parameter_registry<Scalar>& reg,
                                 const mot<Scalar>& net,
                                 io::load_options opt = {}) {
+  const checkpoint_info info = read_checkpoint_info(file);
+  check_config_matches(net.config(), mot_config_from_json(file.metadata(checkpoint_keys::config)));
+  check_layout(info.layout, net.config(), info.action_stats);
+  io::load_safetensors(file, reg, opt);
+  return info;
+}
+
+inline checkpoint_info read_checkpoint_info(const io::safetensors_file& file) {
   const auto& md = file.metadata();
   const auto fmt = md.find(checkpoint_keys::format);
   WBWAM_CHECK(fmt != md.end(), "checkpoint: expected metadata '", checkpoint_keys::format, "' = '", checkpoint_format,
               "', the file has none (a plain safetensors file, not a wbwam MoT checkpoint?)");
   WBWAM_CHECK(fmt->second == checkpoint_format, "checkpoint: expected format '", checkpoint_format, "', got '",
-              fmt->second, "'");
-  check_config_matches(net.config(), mot_config_from_json(file.metadata(checkpoint_keys::config)));
+              fmt->second.substr(0, 60), "'");
+  verify_tensor_checksums(file);
+  const mot_config c = mot_config_from_json(file.metadata(checkpoint_keys::config));
   checkpoint_info info;
   info.layout = file.metadata(checkpoint_keys::layout);
   const bool has_mode = md.count(checkpoint_keys::norm_mode) != 0,
@@ -172,7 +290,7 @@ checkpoint_info load_checkpoint(const io::safetensors_file& file,
     expect.mode = parse_norm_mode(file.metadata(checkpoint_keys::norm_mode));
     info.action_stats = stats_from_json(file.metadata(checkpoint_keys::norm_stats), expect);
   }
-  io::load_safetensors(file, reg, opt);
+  check_layout(info.layout, c, info.action_stats);
   return info;
 }
 

@@ -7,21 +7,25 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <system_error>
+
+#include "wbwam/io/file.hpp"
 
 namespace wbwam::io {
 namespace detail {
 
 inline std::string read_text_file(const std::string& path, std::string_view what) {
-  std::ifstream in(path, std::ios::binary);
-  WBWAM_CHECK(in.good(), what, ": cannot open '", path, "'");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  WBWAM_CHECK(!in.bad(), what, ": error while reading '", path, "'");
-  return ss.str();
+  return read_input_file(path, what);
+}
+
+/// A UTF-8 byte-order mark (what spreadsheet programs put in front of "CSV UTF-8") is skipped.
+inline std::string_view skip_bom(std::string_view text) {
+  return text.substr(0, 3) == "\xEF\xBB\xBF" ? text.substr(3) : text;
 }
 
 /// One double that spans the whole field (no blanks, no trailing characters), or nullopt.
@@ -64,6 +68,21 @@ inline void split_commas(std::string_view line, std::vector<std::string_view>& f
   }
 }
 
+/// True for a relative path that stays inside its folder: not empty, no leading '/', no '\\', no
+/// NUL, no empty, "." or ".." component.
+inline bool is_plain_relative(std::string_view p) {
+  if (p.empty() || p.front() == '/' || p.find('\\') != std::string_view::npos || p.find('\0') != std::string_view::npos)
+    return false;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t e = p.find('/', start);
+    const std::string_view part = p.substr(start, e == std::string_view::npos ? std::string_view::npos : e - start);
+    if (part.empty() || part == "." || part == "..") return false;
+    if (e == std::string_view::npos) return true;
+    start = e + 1;
+  }
+}
+
 /// A time or rate for a message: 9 significant digits (the files hold 6 decimals).
 inline std::string num(double v) {
   char buf[32];
@@ -74,7 +93,16 @@ inline std::string num(double v) {
 inline std::string shown(std::string_view field) {
   constexpr std::size_t max = 40;
   std::string s(1, '\'');
-  s.append(field.substr(0, max));
+  for (const char ch : field.substr(0, max)) {  // control and non-ASCII bytes as \xNN
+    const auto u = static_cast<unsigned char>(ch);
+    if (u >= 0x20 && u < 0x7f) {
+      s.push_back(ch);
+    } else {
+      char buf[5];
+      std::snprintf(buf, sizeof buf, "\\x%02X", u);
+      s.append(buf);
+    }
+  }
   if (field.size() > max) s.append("...");
   s.push_back('\'');
   return s;
@@ -143,7 +171,7 @@ inline motion_clip parse_motion_csv(std::string_view text, std::string_view name
   constexpr std::size_t ncols = motion_csv_columns.size();
   WBWAM_CHECK(std::isfinite(opt.time_tolerance) && opt.time_tolerance > 0, name,
               ": motion_csv_options::time_tolerance: expected a finite value > 0, got ", opt.time_tolerance);
-  const std::vector<std::string_view> lines = detail::split_lines(text);
+  const std::vector<std::string_view> lines = detail::split_lines(detail::skip_bom(text));
   WBWAM_CHECK(!lines.empty(), name, ": expected a header line, got an empty file");
   std::vector<std::string_view> f;
   detail::split_commas(lines[0], f);
@@ -168,6 +196,14 @@ inline motion_clip parse_motion_csv(std::string_view text, std::string_view name
       const std::optional<double> v = detail::parse_number(f[c]);
       WBWAM_CHECK(v && std::isfinite(*v), name, ": line ", line, ", column ", c + 1, " '", motion_csv_columns[c],
                   "': expected a finite number, got ", detail::shown(f[c]));
+      const double bound = c == 0                   ? std::numeric_limits<double>::max()
+                           : c <= g1::body_dof + 2  ? opt.max_abs_angle
+                           : c == g1::body_dof + 3  ? opt.max_abs_yaw_rate
+                                                    : opt.max_abs_position;
+      WBWAM_CHECK(std::abs(*v) <= bound, name, ": line ", line, ", column ", c + 1, " '", motion_csv_columns[c],
+                  "': expected a value in [-", detail::num(bound), ", ", detail::num(bound), "] (",
+                  c <= g1::body_dof + 2 ? "rad" : c == g1::body_dof + 3 ? "rad/s" : "m", "), got ",
+                  detail::shown(f[c]));
       if (c == 0)
         t(r) = *v;
       else if (c <= g1::body_dof)
@@ -182,15 +218,24 @@ inline motion_clip parse_motion_csv(std::string_view text, std::string_view name
   const double tol = opt.time_tolerance;
   WBWAM_CHECK(std::abs(t(0)) <= tol, name, ": line 2, column 1 't': expected the first time 0, got ",
               detail::num(t(0)));
-  const double dt = (t(n - 1) - t(0)) / static_cast<double>(n - 1);
+  // Strictly increasing first (a repeated frame is blamed on its own line), then every step against
+  // the median step (a single missing or repeated frame does not shift the reference and blame an
+  // earlier, correct line).
+  for (index_t r = 1; r < n; ++r)
+    WBWAM_CHECK(t(r) - t(r - 1) > 0, name, ": line ", r + 2, ", column 1 't': expected a time after ",
+                detail::num(t(r - 1)), ", got ", detail::num(t(r)),
+                t(r) == t(r - 1) ? " (a repeated frame? times must increase strictly)" : " (times must increase strictly)");
+  std::vector<double> steps(static_cast<std::size_t>(n - 1));
+  for (index_t r = 1; r < n; ++r) steps[static_cast<std::size_t>(r - 1)] = t(r) - t(r - 1);
+  std::nth_element(steps.begin(), steps.begin() + std::ptrdiff_t(steps.size() / 2), steps.end());
+  const double median = steps[steps.size() / 2];
   for (index_t r = 1; r < n; ++r) {
     const double step = t(r) - t(r - 1);
-    WBWAM_CHECK(step > 0, name, ": line ", r + 2, ", column 1 't': expected a time after ", detail::num(t(r - 1)),
-                ", got ", detail::num(t(r)), " (times must increase strictly)");
-    WBWAM_CHECK(std::abs(step - dt) <= tol, name, ": line ", r + 2, ", column 1 't': expected a uniform step of ",
-                detail::num(dt), " s (within ", detail::num(tol), "), got ", detail::num(step), " (from ",
+    WBWAM_CHECK(std::abs(step - median) <= tol, name, ": line ", r + 2, ", column 1 't': expected a uniform step of ",
+                detail::num(median), " s (within ", detail::num(tol), "), got ", detail::num(step), " (from ",
                 detail::num(t(r - 1)), " to ", detail::num(t(r)), ")");
   }
+  const double dt = (t(n - 1) - t(0)) / static_cast<double>(n - 1);
   clip.fps = 1.0 / dt;
   if (opt.expected_fps) {
     WBWAM_CHECK(*opt.expected_fps > 0 && std::abs(dt - 1.0 / *opt.expected_fps) <= tol, name, ": expected ",
@@ -210,7 +255,7 @@ inline motion_clip load_motion_csv(const std::string& path, const motion_csv_opt
 inline std::vector<motion_clip_entry> parse_motion_index(std::string_view text, std::string_view name) {
   std::vector<std::vector<std::string>> rec;
   std::vector<index_t> line_of;
-  detail::parse_rfc4180(text, name, rec, line_of);
+  detail::parse_rfc4180(detail::skip_bom(text), name, rec, line_of);
   WBWAM_CHECK(!rec.empty(), name, ": expected a header line, got an empty file");
   const std::vector<std::string>& header = rec[0];
   constexpr std::array<std::string_view, 5> required{"file", "fps", "frames", "motion_type", "label"};
@@ -230,6 +275,9 @@ inline std::vector<motion_clip_entry> parse_motion_index(std::string_view text, 
     motion_clip_entry e;
     e.file = row[col[0]];
     WBWAM_CHECK(!e.file.empty(), name, ": line ", line, ", column 'file': expected a file name, got ''");
+    WBWAM_CHECK(detail::is_plain_relative(e.file), name, ": line ", line,
+                ", column 'file': expected a relative path inside the data folder (no leading '/', no '..', no "
+                "'\\'), got ", detail::shown(e.file));
     WBWAM_CHECK(seen.insert(e.file).second, name, ": line ", line, ", column 'file': expected unique names, got '",
                 e.file, "' twice");
     const std::optional<double> fps = detail::parse_number(row[col[1]]);
@@ -260,6 +308,17 @@ inline motion_clip load_motion_clip(const std::string& dir, const motion_clip_en
   opt.time_tolerance = time_tolerance;
   opt.expected_fps = entry.fps;
   opt.expected_frames = entry.frames;
+  WBWAM_CHECK(detail::is_plain_relative(entry.file), "motion clip '", detail::shown(entry.file), "' of '", dir,
+              "': expected a relative path inside the data folder (no leading '/', no '..')");
+  // Symlinks are followed: the resolved file must still be inside the resolved folder.
+  std::error_code ec1, ec2;
+  const std::filesystem::path root = std::filesystem::weakly_canonical(dir, ec1);
+  const std::filesystem::path file = std::filesystem::weakly_canonical(std::filesystem::path(dir) / entry.file, ec2);
+  if (!ec1 && !ec2) {
+    const auto rel = file.lexically_relative(root);
+    WBWAM_CHECK(!rel.empty() && *rel.begin() != "..", "motion clip '", entry.file, "': resolves to '", file.string(),
+                "', outside the data folder '", root.string(), "'");
+  }
   return load_motion_csv(dir + "/" + entry.file, opt);
 }
 

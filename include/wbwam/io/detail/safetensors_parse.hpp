@@ -13,6 +13,7 @@
 
 #include "wbwam/config.hpp"
 #include "wbwam/io/detail/safetensors_dtype.hpp"
+#include "wbwam/io/json.hpp"
 
 namespace wbwam::io {
 
@@ -33,6 +34,7 @@ struct safetensors_tensor {
 /// Limits on what the reader accepts.
 struct safetensors_limits {
   std::uint64_t max_header_bytes = 100ull << 20;  ///< 100 MB, the cap of the reference implementation
+  std::uint64_t max_file_bytes = 16ull << 30;     ///< largest file safetensors_file::read accepts (16 GiB)
 };
 
 namespace detail {
@@ -45,8 +47,15 @@ inline std::uint64_t read_u64_le(const unsigned char* p) {
 
 inline std::uint64_t json_uint(const nlohmann::json& j, const std::string& tensor, const char* what) {
   WBWAM_CHECK(j.is_number_unsigned() || (j.is_number_integer() && j.get<std::int64_t>() >= 0), "safetensors: tensor '",
-              tensor, "': expected ", what, " to be a non-negative integer, got ", j.dump());
+              tensor, "': expected ", what, " to be a non-negative integer, got ", json_shown(j));
   return j.get<std::uint64_t>();
+}
+
+/// A shape for a message, at most 8 extents.
+inline std::string shape_shown(const std::vector<std::int64_t>& shape) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < shape.size() && i < 8; ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + (shape.size() > 8 ? ", ...]" : "]");
 }
 
 struct parsed_header {
@@ -68,22 +77,9 @@ inline parsed_header parse_header(const unsigned char* bytes, std::uint64_t size
   out.data_begin = 8 + n;
   const std::uint64_t buffer = size - out.data_begin;
 
-  // Reject duplicate top-level names (nlohmann would silently keep the last one).
-  std::set<std::string> seen;
-  const nlohmann::json::parser_callback_t cb = [&seen](int depth, nlohmann::json::parse_event_t ev,
-                                                       nlohmann::json& parsed) {
-    if (depth == 1 && ev == nlohmann::json::parse_event_t::key) {
-      const auto key = parsed.get<std::string>();
-      WBWAM_CHECK(seen.insert(key).second, "safetensors: duplicate tensor name '", key, "' in the header");
-    }
-    return true;
-  };
-  nlohmann::json header;
-  try {
-    header = nlohmann::json::parse(bytes + 8, bytes + 8 + n, cb);
-  } catch (const nlohmann::json::exception& e) {
-    ::wbwam::detail::raise(::wbwam::detail::concat("safetensors: malformed JSON header: ", e.what()));
-  }
+  // Duplicate names (nlohmann would silently keep the last one) and deep nesting are refused.
+  const nlohmann::json header = parse_json_strict(
+      std::string_view(reinterpret_cast<const char*>(bytes + 8), static_cast<std::size_t>(n)), "safetensors header");
   WBWAM_CHECK(header.is_object(), "safetensors: expected the header to be a JSON object, got ", header.type_name());
 
   for (const auto& [name, entry] : header.items()) {
@@ -104,7 +100,7 @@ inline parsed_header parse_header(const unsigned char* bytes, std::uint64_t size
     WBWAM_CHECK(entry.contains("dtype") && entry.contains("shape") && entry.contains("data_offsets"),
                 "safetensors: tensor '", name, "': expected the fields dtype, shape and data_offsets");
     const auto& jd = entry["dtype"];
-    WBWAM_CHECK(jd.is_string(), "safetensors: tensor '", name, "': expected dtype to be a string, got ", jd.dump());
+    WBWAM_CHECK(jd.is_string(), "safetensors: tensor '", name, "': expected dtype to be a string, got ", json_shown(jd));
     const auto dname = jd.get<std::string>();
     safetensors_tensor t;
     t.name = name;
@@ -112,7 +108,7 @@ inline parsed_header parse_header(const unsigned char* bytes, std::uint64_t size
     WBWAM_CHECK(parse_dtype(dname, t.type), "safetensors: tensor '", name, "': dtype ", dname,
                 " is not supported (wbwam reads F64, F32, F16, BF16)");
     const auto& js = entry["shape"];
-    WBWAM_CHECK(js.is_array(), "safetensors: tensor '", name, "': expected shape to be an array, got ", js.dump());
+    WBWAM_CHECK(js.is_array(), "safetensors: tensor '", name, "': expected shape to be an array, got ", json_shown(js));
     std::uint64_t numel = 1;
     bool overflow = false;
     for (const auto& d : js) {
@@ -123,17 +119,17 @@ inline parsed_header parse_header(const unsigned char* bytes, std::uint64_t size
           static_cast<std::int64_t>(std::min<std::uint64_t>(e, std::numeric_limits<std::int64_t>::max())));
     }
     const std::uint64_t esize = dtype_size(t.type);
-    WBWAM_CHECK(!overflow && numel <= buffer / esize + 1, "safetensors: tensor '", name, "': shape ", js.dump(),
+    WBWAM_CHECK(!overflow && numel <= buffer / esize + 1, "safetensors: tensor '", name, "': shape ", shape_shown(t.shape),
                 " does not fit in the ", buffer, "-byte data buffer");
     const auto& jo = entry["data_offsets"];
     WBWAM_CHECK(jo.is_array() && jo.size() == 2, "safetensors: tensor '", name,
-                "': expected data_offsets to be [begin, end], got ", jo.dump());
+                "': expected data_offsets to be [begin, end], got ", json_shown(jo));
     t.begin = json_uint(jo[0], name, "data_offsets[0]");
     t.end = json_uint(jo[1], name, "data_offsets[1]");
     WBWAM_CHECK(t.begin <= t.end && t.end <= buffer, "safetensors: tensor '", name, "': data_offsets [", t.begin, ", ",
                 t.end, "] out of range of the ", buffer, "-byte data buffer");
     WBWAM_CHECK(t.end - t.begin == numel * esize, "safetensors: tensor '", name, "': data_offsets span ",
-                t.end - t.begin, " bytes but shape ", js.dump(), " of ", dname, " needs ", numel * esize);
+                t.end - t.begin, " bytes but shape ", shape_shown(t.shape), " of ", dname, " needs ", numel * esize);
     out.tensors.push_back(std::move(t));
   }
 

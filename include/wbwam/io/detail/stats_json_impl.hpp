@@ -8,13 +8,16 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "wbwam/io/file.hpp"
+#include "wbwam/io/json.hpp"
+
 namespace wbwam {
 namespace detail {
 
 inline constexpr const char* stats_format_name = "wbwam.normalization_stats";
 inline constexpr int stats_format_version = 1;
 
-inline const char* json_type_name(const nlohmann::json& j) { return j.type_name(); }
+inline std::string json_type_name(const nlohmann::json& j) { return io::json_shown(j); }
 
 inline nlohmann::json table_to_json(const normalization_stats::table& t, bool step_wise) {
   nlohmann::json out = nlohmann::json::array();
@@ -38,7 +41,7 @@ inline double json_number(const nlohmann::json& j, const std::string& where) {
 }
 
 inline index_t json_extent(const nlohmann::json& j, const char* what) {
-  WBWAM_CHECK(j.is_number_integer(), "stats file 'shape': expected an integer ", what, ", got ", j.dump());
+  WBWAM_CHECK(j.is_number_integer(), "stats file 'shape': expected an integer ", what, ", got ", io::json_shown(j));
   const auto v = j.get<std::int64_t>();
   WBWAM_CHECK(v > 0, "stats file 'shape': expected a positive ", what, ", got ", v);
   return static_cast<index_t>(v);
@@ -88,17 +91,17 @@ inline normalization_stats parse_stats(const nlohmann::json& j) {
   }
   const nlohmann::json& format = json_member(j, "format");
   WBWAM_CHECK(format.is_string() && format.get<std::string>() == stats_format_name, "stats file 'format': expected \"",
-              stats_format_name, "\", got ", format.dump());
+              stats_format_name, "\", got ", io::json_shown(format));
   const nlohmann::json& version = json_member(j, "version");
   WBWAM_CHECK(version.is_number_integer() && version.get<std::int64_t>() == stats_format_version,
-              "stats file 'version': expected ", stats_format_version, ", got ", version.dump());
+              "stats file 'version': expected ", stats_format_version, ", got ", io::json_shown(version));
   const nlohmann::json& mode = json_member(j, "mode");
   WBWAM_CHECK(mode.is_string(), "stats file 'mode': expected a string, got ", json_type_name(mode));
   const nlohmann::json& layout = json_member(j, "layout");
   WBWAM_CHECK(layout.is_string(), "stats file 'layout': expected a string, got ", json_type_name(layout));
   const nlohmann::json& shape = json_member(j, "shape");
   WBWAM_CHECK(shape.is_array() && (shape.size() == 1 || shape.size() == 2),
-              "stats file 'shape': expected [D] or [T, D], got ", shape.dump());
+              "stats file 'shape': expected [D] or [T, D], got ", io::json_shown(shape));
 
   normalization_stats s;
   s.mode = parse_norm_mode(mode.get<std::string>());
@@ -161,12 +164,7 @@ inline std::string stats_to_json(const normalization_stats& s, int indent) {
 }
 
 inline normalization_stats stats_from_json(std::string_view text, const stats_expectation& expect) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text.begin(), text.end());
-  } catch (const nlohmann::json::exception& e) {
-    detail::raise(detail::concat("stats file: expected well-formed JSON, got a parse error: ", e.what()));
-  }
+  const nlohmann::json j = io::parse_json_strict(text, "stats file");
   normalization_stats s;
   try {
     s = detail::parse_stats(j);
@@ -178,23 +176,15 @@ inline normalization_stats stats_from_json(std::string_view text, const stats_ex
 }
 
 inline void save_stats_json(const std::string& path, const normalization_stats& s) {
-  const std::string text = stats_to_json(s);
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  WBWAM_CHECK(f.good(), "save_stats_json: expected a writable file, could not open '", path, "'");
-  f << text << '\n';
-  f.close();
-  WBWAM_CHECK(!f.fail(), "save_stats_json: writing '", path, "' failed");
+  io::write_file_atomically(path, stats_to_json(s) + "\n", "save_stats_json");
 }
 
 inline normalization_stats load_stats_json(const std::string& path, const stats_expectation& expect) {
-  std::ifstream f(path, std::ios::binary);
-  WBWAM_CHECK(f.good(), "load_stats_json: expected a readable file, could not open '", path, "'");
-  std::ostringstream buf;
-  buf << f.rdbuf();
+  const std::string text = io::read_input_file(path, "load_stats_json");
   try {
-    return stats_from_json(buf.str(), expect);
+    return stats_from_json(text, expect);
   } catch (const error& e) {
-    detail::raise(detail::concat("load_stats_json '", path, "': ", e.what()));
+    detail::raise(detail::concat("load_stats_json '", path, "': ", std::string_view(e.what()).substr(7)));  // drop "wbwam: "
   }
 }
 

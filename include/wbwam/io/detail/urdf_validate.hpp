@@ -4,6 +4,7 @@
 // over the tree, so a 20,000-link chain is fine).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -39,10 +40,15 @@ inline void validate_joint_values(joint_description& j) {
   if (j.kind == joint_kind::fixed) return;
   WBWAM_CHECK(all_finite3(j.axis), "URDF joint '", j.name, "': expected a finite axis, got (", j.axis[0], ", ",
               j.axis[1], ", ", j.axis[2], ")");
-  const double n = std::sqrt(j.axis[0] * j.axis[0] + j.axis[1] * j.axis[1] + j.axis[2] * j.axis[2]);
-  WBWAM_CHECK(n >= 1e-9, "URDF joint '", j.name, "': expected a non-zero axis (norm >= 1e-9), got (", j.axis[0],
-              ", ", j.axis[1], ", ", j.axis[2], ") with norm ", n);
-  for (double& a : j.axis) a /= n;
+  // The norm is taken of the axis scaled by its largest component, so that it neither overflows
+  // (an axis of 1e200 components is a direction like any other) nor underflows.
+  const double m = std::max({std::abs(j.axis[0]), std::abs(j.axis[1]), std::abs(j.axis[2])});
+  const double s0 = m > 0 ? j.axis[0] / m : 0, s1 = m > 0 ? j.axis[1] / m : 0, s2 = m > 0 ? j.axis[2] / m : 0;
+  const double r = std::sqrt(s0 * s0 + s1 * s1 + s2 * s2);  // in [1, sqrt 3] when m > 0
+  const double n = m * r;                                   // may be inf for huge axes; only compared
+  WBWAM_CHECK(m > 0 && n >= 1e-9, "URDF joint '", j.name, "': expected a non-zero axis (norm >= 1e-9), got (",
+              j.axis[0], ", ", j.axis[1], ", ", j.axis[2], ") with norm ", n);
+  j.axis = {s0 / r, s1 / r, s2 / r};
   WBWAM_CHECK(std::isfinite(j.effort) && j.effort >= 0, "URDF joint '", j.name,
               "': expected a finite, non-negative effort limit, got ", j.effort);
   WBWAM_CHECK(std::isfinite(j.velocity) && j.velocity >= 0, "URDF joint '", j.name,
