@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <span>
@@ -150,6 +151,7 @@ options parse_options(int argc, char** argv) {
       std::exit(0);
     }
     if (a == "--quick") {
+      if (o.quick) bad_option("option --quick given twice (each option at most once)");
       o.quick = true;
       continue;
     }
@@ -163,6 +165,8 @@ options parse_options(int argc, char** argv) {
       if (i + 1 >= argc) bad_option("option " + a + ": expected a value");
       value = argv[++i];
     }
+    for (const auto& g : given)
+      if (g.first == a) bad_option("option " + a + " given twice (each option at most once)");
     given.emplace_back(a, value);
   }
   if (o.quick) {
@@ -251,8 +255,26 @@ struct error_sums {
   std::array<long, 4> joint_n_q{}, link_n_q{};
 };
 
+/// Creates the output folder and checks that a file can be written into it, before any work.
+void check_output_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  WBWAM_CHECK(!ec, "g1_motion_policy --out '", dir, "': cannot create the folder (", ec.message(), ")");
+  WBWAM_CHECK(std::filesystem::is_directory(dir, ec), "g1_motion_policy --out '", dir,
+              "': expected a folder, got something else");
+  const std::string probe = dir + "/.g1_motion_policy_write_test";
+  std::FILE* f = std::fopen(probe.c_str(), "wb");
+  WBWAM_CHECK(f != nullptr, "g1_motion_policy --out '", dir, "': cannot write into the folder (",
+              std::strerror(errno), ")");
+  std::fclose(f);
+  std::remove(probe.c_str());
+}
+
 int run(const options& o) {
   const auto t_start = clock_type::now();
+#if defined(WBWAM_HAS_JSON)
+  if (!o.out_dir.empty()) check_output_dir(o.out_dir);  // before the data is read and the model trained
+#endif
   // 1. Clips and labels.
   const auto index = io::load_motion_index(o.data_dir + "/clips.csv");
   model::hashing_tokenizer tok{512, 8};
@@ -538,7 +560,6 @@ int run(const options& o) {
 
 #if defined(WBWAM_HAS_JSON)
   if (!o.out_dir.empty()) {
-    std::filesystem::create_directories(o.out_dir);
     model::checkpoint_info info;
     info.layout = "g1_wuji";
     info.action_stats = action_stats;
@@ -557,11 +578,17 @@ int run(const options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const options o = parse_options(argc, argv);
   try {
+    const options o = parse_options(argc, argv);
     return run(o);
   } catch (const wbwam::error& e) {
     std::fprintf(stderr, "g1_motion_policy: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {  // std::bad_alloc, std::filesystem::filesystem_error, ...
+    std::fprintf(stderr, "g1_motion_policy: unexpected error: %s\n", e.what());
+    return 1;
+  } catch (...) {
+    std::fprintf(stderr, "g1_motion_policy: unexpected error (not a std::exception)\n");
     return 1;
   }
 }

@@ -309,3 +309,65 @@ TEST(MotionCsv, ResampleLinear) {
 }
 
 }  // namespace
+
+// --- Hardening (issue 17) ---------------------------------------------------------------------
+
+TEST(MotionCsvHardening, ByteOrderMarkIsSkippedAndControlBytesAreShown) {
+  const std::string bom = "\xEF\xBB\xBF";
+  EXPECT_EQ(wbwam::io::parse_motion_csv(bom + valid_text(4, 30), "bom").frames(), 4);
+  EXPECT_EQ(wbwam::io::parse_motion_index(bom + "file,fps,frames,motion_type,label\na.csv,30,4,x,y\n", "idx").size(), 1u);
+  // Any other invisible byte is shown escaped, so the message does not read "expected 't', got 't'".
+  const std::string e = load_error("\xC2\xA0" + valid_text(4, 30));
+  EXPECT_NE(e.find("column 1: expected 't', got '\\xC2\\xA0t'"), std::string::npos) << e;
+}
+
+TEST(MotionCsvHardening, RepeatedOrMissingFramesAreBlamedOnTheirOwnLine) {
+  auto rows = [](std::initializer_list<double> ts) {
+    std::string s = header() + "\n";
+    for (double t : ts) s += row(t) + "\n";
+    return s;
+  };
+  // A repeated frame late in the clip: the mean step shifts, but the error is at the repeat (line 7).
+  std::string e = load_error(rows({0, 0.1, 0.2, 0.3, 0.4, 0.4, 0.5, 0.6}));
+  EXPECT_NE(e.find("line 7, column 1 't': expected a time after 0.4, got 0.4 (a repeated frame?"), std::string::npos)
+      << e;
+  // A missing frame: the step 0.3 -> 0.5 on line 6 is blamed, not the first (correct) step.
+  e = load_error(rows({0, 0.1, 0.2, 0.3, 0.5, 0.6, 0.7}));
+  EXPECT_NE(e.find("line 6, column 1 't': expected a uniform step of 0.1"), std::string::npos) << e;
+}
+
+TEST(MotionCsvHardening, OutOfRangeValuesAreReportedWithFileLineAndColumn) {
+  std::string r = row(1.0 / 30);
+  const std::size_t a = r.find(',') + 1, b = r.find(',', a);
+  r.replace(a, b - a, "1e300");  // finite, but it would overflow the stats later
+  const std::string text = header() + "\n" + row(0) + "\n" + r + "\n" + row(2.0 / 30) + "\n";
+  const std::string e = load_error(text);
+  EXPECT_NE(e.find("bad.csv: line 3, column 2 'left_hip_pitch': expected a value in [-6.28318531, 6.28318531] (rad), "
+                   "got '1e300'"),
+            std::string::npos)
+      << e;
+  std::string r2 = row(1.0 / 30);
+  r2.replace(r2.rfind(','), std::string::npos, ",1e5");
+  EXPECT_NE(load_error(header() + "\n" + row(0) + "\n" + r2 + "\n").find("column 36 'root_z': expected a value in"),
+            std::string::npos);
+}
+
+TEST(MotionCsvHardening, ClipPathsStayInsideTheDataFolder) {
+  const std::string head = "file,fps,frames,motion_type,label\n";
+  for (const std::string bad : {"../../../etc/hostname", "/etc/hostname", "a/../../b.csv", "a\\b.csv", "./a.csv", "a//b.csv"}) {
+    const std::string e = error_of([&] { (void)wbwam::io::parse_motion_index(head + "\"" + bad + "\",30,4,x,y\n", "idx"); });
+    EXPECT_NE(e.find("idx: line 2, column 'file': expected a relative path inside the data folder"), std::string::npos)
+        << bad << ": " << e;
+  }
+  EXPECT_EQ(wbwam::io::parse_motion_index(head + "sub/a.csv,30,4,x,y\n", "idx")[0].file, "sub/a.csv");
+  // load_motion_clip refuses the same paths, and a symlink that leads out of the folder.
+  const temp_dir outside, data;
+  outside.write("c.csv", valid_text(4, 30));
+  wbwam::io::motion_clip_entry e{"../c.csv", 30, 4, "x", "y"};
+  EXPECT_NE(error_of([&] { (void)wbwam::io::load_motion_clip(data.path(), e); }).find("inside the data folder"),
+            std::string::npos);
+  fs::create_symlink(fs::path(outside.path()) / "c.csv", fs::path(data.path()) / "link.csv");
+  e.file = "link.csv";
+  EXPECT_NE(error_of([&] { (void)wbwam::io::load_motion_clip(data.path(), e); }).find("outside the data folder"),
+            std::string::npos);
+}

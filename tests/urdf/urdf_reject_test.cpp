@@ -3,6 +3,7 @@
 // name what was wrong (the link or joint, or the limit).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -215,3 +216,17 @@ TEST(UrdfReject, Files) {
 }
 
 }  // namespace
+
+TEST(UrdfReject, AxisWhoseSquaredLengthOverflowsIsNormalizedNotZeroed) {
+  // |axis|^2 = 2e600 overflows a double: the norm is taken after scaling by the largest component,
+  // so the direction survives instead of becoming (0 0 0) (issue 17).
+  const auto d = wbwam::parse_urdf(two_links(revolute("j", "a", "b", "1e300 1e300 0")));
+  EXPECT_NEAR(d.joints[0].axis[0], std::sqrt(0.5), 1e-15);
+  EXPECT_NEAR(d.joints[0].axis[1], std::sqrt(0.5), 1e-15);
+  EXPECT_EQ(d.joints[0].axis[2], 0.0);
+  const auto e = wbwam::parse_urdf(two_links(revolute("j", "a", "b", "-1.7e308 1.7e308 1.7e308")));
+  EXPECT_NEAR(e.joints[0].axis[0], -1 / std::sqrt(3.0), 1e-15);
+  EXPECT_NEAR(e.joints[0].axis[2], 1 / std::sqrt(3.0), 1e-15);
+  // Tiny axes are still refused with their real components and norm.
+  expect_rejected(two_links(revolute("j_small", "a", "b", "1e-200 1e-200 0")), {"j_small", "1.414213562373095e-200"});
+}
