@@ -45,8 +45,9 @@ double parse_double(const std::string& text, const std::string& what) {
   const char* begin = text.data();
   const char* end = text.data() + text.size();
   auto [ptr, ec] = std::from_chars(begin, end, v);
-  WBWAM_CHECK(ec == std::errc() && ptr == end && !text.empty(), what, ": expected a number, got '", text, "'");
-  WBWAM_CHECK(std::isfinite(v), what, ": expected a finite number, got '", text, "'");
+  const std::string shown = text.size() > 80 ? text.substr(0, 80) + "..." : text;
+  WBWAM_CHECK(ec == std::errc() && ptr == end && !text.empty(), what, ": expected a number, got '", shown, "'");
+  WBWAM_CHECK(std::isfinite(v), what, ": expected a finite number, got '", shown, "'");
   return v;
 }
 
