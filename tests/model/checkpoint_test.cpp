@@ -217,13 +217,13 @@ TEST(CheckpointIntegrity, EveryTensorCarriesTheZlibCrc32OfItsBytes) {
   // Independent check: CRC-32 of the check string "123456789" is 0xCBF43926 (the zlib CRC's
   // catalogue value), and the stored CRC of a tensor is that CRC of its raw bytes in the file.
   const unsigned char check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
-  EXPECT_EQ(io::detail::crc32_update(0, check, 9), 0xCBF43926u);
+  EXPECT_EQ(io::crc32_update(0, check, 9), 0xCBF43926u);
   const auto crcs = nlohmann::json::parse(raw_header(path).at("__metadata__").at("wbwam.tensor_crc32").get<std::string>());
   const auto file = io::safetensors_file::read(path);
   ASSERT_EQ(crcs.size(), file.tensors().size());
   for (const auto& t : file.tensors()) {
     char hex[9];
-    std::snprintf(hex, sizeof hex, "%08x", io::detail::crc32_update(0, file.data(t), t.end - t.begin));
+    std::snprintf(hex, sizeof hex, "%08x", io::crc32_update(0, file.data(t), t.end - t.begin));
     EXPECT_EQ(crcs.at(t.name).get<std::string>(), hex) << t.name;
   }
   EXPECT_EQ(verify_tensor_checksums(file), file.tensors().size());

@@ -22,14 +22,14 @@
 #include <string>
 #include <vector>
 
-#include "wbwam/data/detail/crc32.hpp"
+#include "wbwam/io/crc32.hpp"
 #include "wbwam/data/episode.hpp"
 
 namespace wbwam::data {
 
 /// CRC-32 (IEEE 802.3 = zlib.crc32) of n bytes, continuing from `crc` (0 to start): the shard checksum.
 inline std::uint32_t crc32(std::uint32_t crc, const void* data, std::size_t n) {
-  return detail::crc32_update(crc, data, n);
+  return io::crc32_update(crc, data, n);
 }
 
 struct store_writer_options {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `evaluation.json` (docs/eval.md "evaluation.json"): the evaluation table as JSON, written
-// atomically (temporary file + rename, io/atomic_file.hpp) and read back with every field checked.
+// atomically (temporary file + rename, io/file.hpp) and read back with every field checked.
 // Needs target wbwam::json (nlohmann-json).
 #pragma once
 

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "wbwam/io/atomic_file.hpp"
+#include "wbwam/io/file.hpp"
 #include "wbwam/io/safetensors.hpp"
 #include "wbwam/model/mot.hpp"
 

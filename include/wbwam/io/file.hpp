@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <string_view>
 
@@ -86,9 +87,23 @@ inline std::string read_input_file(const std::string& path, std::string_view wha
   return out;
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
-inline void write_file_atomically(const std::string& path, std::string_view bytes, std::string_view what) {
+/// Writes `bytes` to `path` through a temporary file in the same folder (flushed and fsync'ed) and a
+/// rename, so a reader never sees a partial file. On any failure the temporary is removed, the old
+/// `path` (if any) is left untouched, and a wbwam::error names the file (prefixed by `what`): a path
+/// that is a directory, a folder that does not exist, a short write (disk full), a failed rename.
+inline void write_file_atomically(const std::string& path,
+                                  std::string_view bytes,
+                                  std::string_view what = "write_file_atomically") {
   WBWAM_CHECK(!path.empty(), what, ": expected a file path to write, got an empty string");
+  {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path target(path);
+    WBWAM_CHECK(!fs::is_directory(target, ec), what, " '", path, "' is a directory, expected a file path");
+    const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    WBWAM_CHECK(fs::is_directory(parent, ec), what, ": cannot write '", path, "': the directory '", parent.string(),
+                "' does not exist");
+  }
   const std::string tmp = path + ".tmp." + std::to_string(static_cast<long>(::getpid()));
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {

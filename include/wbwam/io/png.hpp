@@ -15,22 +15,11 @@
 #include <Eigen/Core>
 
 #include "wbwam/config.hpp"
+#include "wbwam/io/crc32.hpp"
 
 namespace wbwam::io {
 
 namespace png_detail {
-inline const std::array<std::uint32_t, 256>& crc_table() {
-  static const std::array<std::uint32_t, 256> t = [] {
-    std::array<std::uint32_t, 256> r{};
-    for (std::uint32_t n = 0; n < 256; ++n) {
-      std::uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xedb88320u ^ (c >> 1u) : c >> 1u;
-      r[n] = c;
-    }
-    return r;
-  }();
-  return t;
-}
 inline void put32(std::vector<std::uint8_t>& out, std::uint32_t v) {
   for (int s = 24; s >= 0; s -= 8) out.push_back(static_cast<std::uint8_t>(v >> s));
 }
@@ -38,10 +27,7 @@ inline void put32(std::vector<std::uint8_t>& out, std::uint32_t v) {
 
 /// CRC-32 of bytes [p, p + n), continuing from `crc` (start with 0).
 inline std::uint32_t crc32(const std::uint8_t* p, std::size_t n, std::uint32_t crc = 0) {
-  const auto& t = png_detail::crc_table();
-  std::uint32_t c = crc ^ 0xffffffffu;
-  for (std::size_t i = 0; i < n; ++i) c = t[(c ^ p[i]) & 0xffu] ^ (c >> 8u);
-  return c ^ 0xffffffffu;
+  return crc32_update(crc, p, n);
 }
 
 /// Adler-32 of bytes [p, p + n).

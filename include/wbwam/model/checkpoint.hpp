@@ -19,7 +19,7 @@
 #include <string_view>
 #include <utility>
 
-#include "wbwam/io/detail/crc32.hpp"
+#include "wbwam/io/crc32.hpp"
 #include "wbwam/io/json.hpp"
 #include "wbwam/io/safetensors.hpp"
 #include "wbwam/io/stats_json.hpp"
@@ -220,11 +220,11 @@ std::uint32_t serialized_crc32(const nn::matrix<Scalar>& value, io::dtype type) 
     if (type == io::dtype::f32) {
       const auto f = static_cast<float>(value.data()[i]);
       std::memcpy(b, &f, 4);
-      crc = io::detail::crc32_update(crc, b, 4);
+      crc = io::crc32_update(crc, b, 4);
     } else {
       const auto d = static_cast<double>(value.data()[i]);
       std::memcpy(b, &d, 8);
-      crc = io::detail::crc32_update(crc, b, 8);
+      crc = io::crc32_update(crc, b, 8);
     }
   }
   return crc;
@@ -258,7 +258,7 @@ inline std::size_t verify_tensor_checksums(const io::safetensors_file& file) {
     WBWAM_CHECK(e->is_string(), "checkpoint: '", checkpoint_keys::tensor_crc32, "' of tensor '", t.name,
                 "': expected 8 hex digits, got ", io::json_shown(*e));
     const std::string want = e->get<std::string>();
-    const std::string got = detail::crc_hex(io::detail::crc32_update(0, file.data(t), t.end - t.begin));
+    const std::string got = detail::crc_hex(io::crc32_update(0, file.data(t), t.end - t.begin));
     WBWAM_CHECK(want == got, "checkpoint: tensor '", t.name, "': CRC-32 mismatch: the metadata says ",
                 want.substr(0, 16), ", the data has ", got, " (the file is corrupted)");
   }

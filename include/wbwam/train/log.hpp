@@ -120,7 +120,7 @@ inline std::vector<curve> curves_from_csv(const csv_log& log, std::span<const st
 /// Throws wbwam::error for x/y of different lengths, no curve, or no plottable point at all.
 inline std::string loss_curves_svg(std::span<const curve> curves, const plot_options& options = {});
 
-/// Writes the SVG to `path` atomically (io/atomic_file.hpp).
+/// Writes the SVG to `path` atomically (io/file.hpp).
 inline void write_loss_curves_svg(const std::string& path, std::span<const curve> curves,
                                   const plot_options& options = {});
 

@@ -13,7 +13,7 @@
 #include <set>
 #include <sstream>
 
-#include "wbwam/data/detail/crc32.hpp"
+#include "wbwam/io/crc32.hpp"
 #include "wbwam/data/episode_store.hpp"
 
 namespace wbwam::data {
@@ -72,7 +72,7 @@ void write_atomically(const std::string& path, Body&& body) {
 /// Writes n bytes and folds them into the running CRC.
 inline void put(std::ofstream& out, std::uint32_t& crc, const void* p, std::size_t n) {
   out.write(static_cast<const char*>(p), static_cast<std::streamsize>(n));
-  crc = crc32_update(crc, p, n);
+  crc = io::crc32_update(crc, p, n);
 }
 
 inline const nlohmann::json& field(const nlohmann::json& obj, const char* key, const std::string& where) {
@@ -419,7 +419,7 @@ inline void episode_store_reader::open_shard(std::size_t s) {
       const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(left, block.size()));
       in_.read(block.data(), static_cast<std::streamsize>(n));
       WBWAM_CHECK(in_.good(), "episode store: failed to read shard '", path, "'");
-      crc = detail::crc32_update(crc, block.data(), n);
+      crc = io::crc32_update(crc, block.data(), n);
       left -= n;
     }
     char want[16], got[16];

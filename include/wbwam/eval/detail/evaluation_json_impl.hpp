@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "wbwam/config.hpp"
-#include "wbwam/io/atomic_file.hpp"
+#include "wbwam/io/file.hpp"
 
 namespace wbwam::eval {
 

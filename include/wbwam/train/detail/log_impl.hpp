@@ -14,7 +14,7 @@
 #include <utility>
 
 #include "wbwam/config.hpp"
-#include "wbwam/io/atomic_file.hpp"
+#include "wbwam/io/file.hpp"
 
 namespace wbwam::train {
 

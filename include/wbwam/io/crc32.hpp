@@ -1,14 +1,17 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // CRC-32 (ISO-HDLC, the zlib / PNG / gzip CRC: reflected polynomial 0xEDB88320, initial and final
 // XOR 0xFFFFFFFF), so a checksum wbwam writes can be checked with Python's zlib.crc32. It detects
-// every single-bit error and every burst of up to 32 bits.
+// every single-bit error and every burst of up to 32 bits. The one implementation: checkpoints'
+// per-tensor checksums, the episode store's shard checksums and PNG chunks all use it.
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
 
-namespace wbwam::io::detail {
+namespace wbwam::io {
+
+namespace detail {
 
 inline constexpr std::array<std::uint32_t, 256> crc32_table = [] {
   std::array<std::uint32_t, 256> t{};
@@ -20,11 +23,14 @@ inline constexpr std::array<std::uint32_t, 256> crc32_table = [] {
   return t;
 }();
 
-/// Continues a CRC-32 over [p, p + n); start with crc = 0.
-inline std::uint32_t crc32_update(std::uint32_t crc, const unsigned char* p, std::size_t n) {
+}  // namespace detail
+
+/// Continues a CRC-32 over the n bytes at `data`; start with crc = 0.
+inline std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t n) {
+  const auto* p = static_cast<const unsigned char*>(data);
   crc = ~crc;
-  for (std::size_t i = 0; i < n; ++i) crc = crc32_table[(crc ^ p[i]) & 0xffu] ^ (crc >> 8);
+  for (std::size_t i = 0; i < n; ++i) crc = detail::crc32_table[(crc ^ p[i]) & 0xffu] ^ (crc >> 8);
   return ~crc;
 }
 
-}  // namespace wbwam::io::detail
+}  // namespace wbwam::io
