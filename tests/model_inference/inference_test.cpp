@@ -173,6 +173,31 @@ TEST(InferenceModes, FirstFrameEqualsTheJointForwardWithTheFirstFrameMask) {
   EXPECT_EQ(r.video.rows(), 0);
 }
 
+TEST(InferenceModes, Bfloat16TimestepsRoundOnlyTheNetworksTimestep) {
+  // §b.10 "Time in bf16": with timestep_precision::bfloat16 the network sees round_to_bfloat16(1000σ);
+  // the σ grid and the Euler steps stay exact. Checked against the same hand loop as above.
+  fixture f;
+  inference_engine<double> eng(f.net);
+  eng.set_timestep_precision(timestep_precision::bfloat16);
+  inference_result<double> r, exact;
+  eng.run(inference_mode::first_frame, f.inputs(), opts(), r);
+  matrix<double> video(12, 3);
+  video.setZero();
+  video.topRows(4) = f.frame0;
+  matrix<double> x = f.noise(4, 4, 17), vv, va;
+  const shifted_schedule s(3, 5.0);
+  for (std::size_t k = 0; k < 3; ++k) {
+    f.joint(video, 0.0, x, round_to_bfloat16(1000 * s.sigma(k)), action_video_access::first_frame, vv, va);
+    x += (s.sigma(k + 1) - s.sigma(k)) * va;
+  }
+  EXPECT_LT((r.action - x).cwiseAbs().maxCoeff(), 1e-10);
+  // 1000·σ₁ = 1000·5·(2/3)/(5·(2/3) + 1/3) = 909.09…, which bf16 (8 significant bits) rounds to 908.
+  EXPECT_EQ(round_to_bfloat16(1000 * s.sigma(1)), 908.0);
+  eng.set_timestep_precision(timestep_precision::exact);
+  eng.run(inference_mode::first_frame, f.inputs(), opts(), exact);
+  EXPECT_GT((r.action - exact.action).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 TEST(InferenceModes, IdmEqualsAFullJointForwardOnTheDenoisedVideo) {
   fixture f;
   inference_engine<double> eng(f.net);

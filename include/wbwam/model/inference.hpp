@@ -81,6 +81,11 @@ class inference_engine {
   explicit inference_engine(const mot<Scalar>& net, Solver solver = {}) : net_(&net), solver_(solver) {}
 
   const Solver& solver() const { return solver_; }
+  /// The precision of the model timesteps 1000·σ fed to the network (flow/time.hpp): exact (the
+  /// default), or rounded to bfloat16 as the reference's bf16 inference does (§b.10 "Time in bf16";
+  /// the σ grid and the solver's steps stay in full precision). Applies to every later run.
+  void set_timestep_precision(timestep_precision p) { tp_ = p; }
+  timestep_precision timesteps() const { return tp_; }
   /// The network calls of the last run.
   const inference_calls& last_calls() const { return calls_; }
 
@@ -164,7 +169,7 @@ class inference_engine {
       nn::ensure_shape(scratch_a_out_, ta, c.action_channels);
       scratch_a_.setZero();
       const auto video_field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-        const mot_inputs<Scalar> mi{x.as_matrix(), in.grid,   model_timestep(sigma), scratch_a_,
+        const mot_inputs<Scalar> mi{x.as_matrix(), in.grid,   model_t(sigma), scratch_a_,
                                     0.0,           in.text, in.proprio,     &mask_};
         net_->forward(ws_joint_, mi, v.as_matrix(), scratch_a_out_);
         ++calls_.joint_forwards;
@@ -182,8 +187,8 @@ class inference_engine {
     make_joint_mask(mask_, in.grid, ta, action_video_access::all);
     const auto joint_field = [&](typename backend::const_view x_v, double s_v, typename backend::const_view x_a,
                                  double s_a, typename backend::view v_v, typename backend::view v_a) {
-      const mot_inputs<Scalar> mi{x_v.as_matrix(), in.grid,   model_timestep(s_v), x_a.as_matrix(),
-                                  model_timestep(s_a),        in.text, in.proprio,   &mask_};
+      const mot_inputs<Scalar> mi{x_v.as_matrix(), in.grid,   model_t(s_v), x_a.as_matrix(),
+                                  model_t(s_a),        in.text, in.proprio,   &mask_};
       net_->forward(ws_joint_, mi, v_v.as_matrix(), v_a.as_matrix());
       ++calls_.joint_forwards;
     };
@@ -194,6 +199,8 @@ class inference_engine {
   }
 
  private:
+  double model_t(double sigma) const { return model_timestep(sigma, tp_); }
+
   // A cached mode's state: the prefill's and the steps' network workspaces and the action cache.
   struct cached_mode {
     typename mot<Scalar>::workspace prefill, step;
@@ -209,7 +216,7 @@ class inference_engine {
                         typename backend::view xa,
                         const std::optional<typename backend::const_view>& mask) {
     const auto field = [&](typename backend::const_view x, double sigma, typename backend::view v) {
-      net_->action_step(m.step, m.cache, x.as_matrix(), model_timestep(sigma), nullptr, v.as_matrix());
+      net_->action_step(m.step, m.cache, x.as_matrix(), model_t(sigma), nullptr, v.as_matrix());
       ++calls_.action_steps;
     };
     if (mask) integrate(field, sched, solver_, wa, xa, *mask);
@@ -235,6 +242,7 @@ class inference_engine {
   std::optional<ode_workspace<backend>> wa_, wv_;
   std::optional<shifted_schedule> sched_a_, sched_v_, sched_r_;
   inference_calls calls_;
+  timestep_precision tp_ = timestep_precision::exact;
 };
 
 WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(inference_engine);
