@@ -7,11 +7,14 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
 
+#include "../data/test_dir.hpp"
 #include "tiny_mot.hpp"
+#include "wbwam/data/episode_store.hpp"
 #include "wbwam/model/checkpoint.hpp"
 
 namespace {
@@ -121,3 +124,45 @@ TEST(CliInspect, NamesTheFirstProblem) {
   EXPECT_TRUE(contains(r.out, "unknown action layout 'g1_wuji_v2'")) << r.out;
   std::remove(bad_path.c_str());
 }
+
+// An episode store folder: the summary counts episodes, rows and sources after every shard's CRC-32
+// and every episode were checked; one flipped byte in a shard is reported naming the shard.
+TEST(CliInspect, ValidatesAnEpisodeStore) {
+  const std::string dir = temp_path("store");
+  std::filesystem::remove_all(dir);
+  std::vector<data::episode> eps{wbwam_test::tiny_episode("a", 3, 0), wbwam_test::tiny_episode("b", 5, 100, "hand", "wave")};
+  data::write_episode_store(dir, eps);
+  run_result r = run_cli("inspect " + dir);
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "episode store, valid")) << r.out;
+  EXPECT_TRUE(contains(r.out, "episodes: 2 (8 rows, 0 with video)")) << r.out;
+  EXPECT_TRUE(contains(r.out, "sources: hand (1) text_body (1)")) << r.out;
+  const data::episode_store_reader reader(dir);
+  const std::string shard = dir + "/" + reader.shards().at(0).file;
+  std::string bytes = read_bytes(shard);
+  bytes[bytes.size() - 1] = static_cast<char>(bytes[bytes.size() - 1] ^ 0x10);
+  std::ofstream(shard, std::ios::binary | std::ios::trunc) << bytes;
+  r = run_cli("inspect " + dir);
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_TRUE(contains(r.out, "CRC-32")) << r.out;
+  EXPECT_TRUE(contains(r.out, reader.shards().at(0).file)) << r.out;
+  std::filesystem::remove_all(dir);
+}
+
+#ifdef WBWAM_HAS_YAML
+// A stage configuration: valid → the effective configuration (every key); an unknown key → named.
+TEST(CliInspect, ValidatesAStageConfiguration) {
+  const std::string good = temp_path("stage.yaml"), bad = temp_path("bad.yaml");
+  std::ofstream(good) << "stage: posttrain\nsteps: 10\n";
+  std::ofstream(bad) << "stage: posttrain\nsteps: 10\nlearning_rat: 1.0\n";
+  run_result r = run_cli("inspect " + good);
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "stage configuration, valid")) << r.out;
+  EXPECT_TRUE(contains(r.out, "steps: 10")) << r.out;
+  r = run_cli("inspect " + bad);
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_TRUE(contains(r.out, "learning_rat")) << r.out;
+  std::remove(good.c_str());
+  std::remove(bad.c_str());
+}
+#endif

@@ -86,6 +86,7 @@ TEST(StatsCli, RefusesMalformedInputNamingTheKey) {
     EXPECT_TRUE(r.out.empty()) << r.out;
   };
   expect_refused(R"({"windows": [[[1, 2]]], "extra": 1})", "unknown key \"extra\"");
+  expect_refused(R"({"windows": [[[1, 2]]], "windows": [[[3, 4]]]})", "duplicate key 'windows'");
   expect_refused(R"({"mask": [[[1]]]})", "\"windows\"");
   expect_refused(R"({"windows": [[[1, 2]], [[1]]]})", "\"windows\"[1][0]: expected an array of 2 numbers");
   expect_refused(R"({"windows": [[[1, 2], [3, 4]], [[1, 2]]]})", "\"windows\"[1]: expected an array of 2 rows");
@@ -104,7 +105,10 @@ TEST(StatsCli, RefusesMalformedInputNamingTheKey) {
   expect_refused(R"({"windows": [[[1, 2]]]})", "unknown option --quantile", " --quantile 0.5");
   const run_result missing = run_cli("--input /nonexistent/wbwam_stats.json");
   EXPECT_NE(missing.rc, 0);
-  EXPECT_NE(missing.err.find("expected a readable JSON file"), std::string::npos) << missing.err;
+  EXPECT_NE(missing.err.find("cannot open '/nonexistent/wbwam_stats.json'"), std::string::npos) << missing.err;
+  const run_result directory = run_cli("--input /tmp");
+  EXPECT_NE(directory.rc, 0);
+  EXPECT_NE(directory.err.find("expected a regular file, got a directory"), std::string::npos) << directory.err;
 }
 
 }  // namespace

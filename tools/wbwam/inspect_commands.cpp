@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `wbwam inspect PATH`: validates a MoT checkpoint, a plain safetensors file or a stats JSON file and
-// prints a short summary, or the first problem, named (exit 1). See docs/cli.md.
+// `wbwam inspect PATH`: validates a MoT checkpoint, a plain safetensors file, a stats JSON file, an
+// episode store (a folder with index.json) or a stage configuration (.yaml / .yml) and prints a short
+// summary, or the first problem, named (exit 1). See docs/cli.md.
 #ifdef WBWAM_HAS_JSON  // defined by the wbwam::json target
 
 #include <cstddef>
@@ -9,11 +10,18 @@
 #include <vector>
 
 #include "command.hpp"
+#include <filesystem>
+#include <map>
+
 #include "wbwam/config.hpp"
+#include "wbwam/data/episode_store.hpp"
 #include "wbwam/io/file.hpp"
 #include "wbwam/io/safetensors.hpp"
 #include "wbwam/io/stats_json.hpp"
 #include "wbwam/model/checkpoint.hpp"
+#ifdef WBWAM_HAS_YAML
+#include "wbwam/train/config.hpp"
+#endif
 
 namespace {
 
@@ -104,9 +112,65 @@ int inspect_safetensors(const std::string& path, const std::string& text, std::o
   return 0;
 }
 
+[[noreturn]] void rethrow_named(const std::string& path, const wbwam::error& e) {
+  wbwam::detail::raise("inspect '" + path + "': " + std::string(e.what()).substr(7));
+}
+
+// An episode store: the index, then every shard's size, CRC-32 and header, then every episode's
+// fields (data::validate), one episode in memory at a time.
+int inspect_episode_store(const std::string& path, std::ostream& out) {
+  std::map<std::string, std::size_t> per_source;
+  std::size_t frames = 0, with_video = 0;
+  std::size_t shards = 0, episodes = 0;
+  try {
+    wbwam::data::episode_store_reader r(path);
+    r.verify_all();
+    r.for_each([&](const wbwam::data::episode& e) {
+      ++per_source[e.source];
+      frames += static_cast<std::size_t>(e.frames());
+      with_video += e.video.empty() ? 0 : 1;
+    });
+    shards = r.shards().size();
+    episodes = r.size();
+  } catch (const wbwam::error& e) {
+    rethrow_named(path, e);
+  }
+  out << path << ": episode store, valid\n"
+      << "  episodes: " << episodes << " (" << frames << " rows, " << with_video << " with video)\n"
+      << "  shards: " << shards << " (size and CRC-32 of each verified, every episode validated)\n"
+      << "  sources:";
+  for (const auto& [source, n] : per_source) out << " " << source << " (" << n << ")";
+  out << "\n";
+  return 0;
+}
+
+int inspect_stage_config(const std::string& path, std::ostream& out) {
+#ifdef WBWAM_HAS_YAML
+  wbwam::train::stage_config c;
+  try {
+    c = wbwam::train::load_stage_config(path);
+  } catch (const wbwam::error& e) {
+    rethrow_named(path, e);
+  }
+  out << path << ": stage configuration, valid\n" << wbwam::train::to_yaml(c);
+  return 0;
+#else
+  wbwam::detail::raise("inspect '" + path + "': this wbwam was built without yaml-cpp (stage configurations)");
+#endif
+}
+
 int run_inspect(const wbwam::cli::arguments& args, std::ostream& out) {
   args.allow_only({"path"});
   const std::string& path = args.get("path");
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    if (std::filesystem::exists(std::filesystem::path(path) / "index.json", ec)) return inspect_episode_store(path, out);
+    wbwam::detail::raise("inspect '" + path +
+                         "': expected a regular file, got a directory (and no index.json in it: not an episode "
+                         "store either)");
+  }
+  const std::string ext = std::filesystem::path(path).extension().string();
+  if (ext == ".yaml" || ext == ".yml") return inspect_stage_config(path, out);
   const std::string text =
       wbwam::io::read_input_file(path, "inspect", wbwam::io::file_limits{wbwam::io::safetensors_limits{}.max_file_bytes});
   // safetensors: an 8-byte little-endian header length N with N + 8 <= size and '{' at byte 8.
@@ -119,8 +183,8 @@ int run_inspect(const wbwam::cli::arguments& args, std::ostream& out) {
 
 const wbwam::cli::register_command inspect_command{wbwam::cli::command{
     "inspect",
-    "inspect PATH   validate a checkpoint, safetensors or stats JSON file: summary (tensors, dtypes, shapes, "
-    "layout, config, checksum) or the first problem",
+    "inspect PATH   validate a checkpoint, safetensors or stats JSON file, an episode store folder or a stage "
+    "configuration (.yaml): summary (tensors, dtypes, shapes, layout, config, checksums) or the first problem",
     &run_inspect}};
 
 }  // namespace

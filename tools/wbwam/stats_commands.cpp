@@ -15,6 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "wbwam/io/file.hpp"
+#include "wbwam/io/json.hpp"
 #include "wbwam/config.hpp"
 #include "wbwam/normalize/compute_stats.hpp"
 
@@ -106,14 +108,8 @@ int run(const wbwam::cli::arguments& args, std::ostream& out) {
   const auto method =
       method_name == "order" ? wbwam::quantile_method::order_statistic : wbwam::quantile_method::linear;
 
-  std::ifstream in(path);
-  WBWAM_CHECK(in.good(), "stats --input '", path, "': expected a readable JSON file");
-  json doc;
-  try {
-    doc = json::parse(in);
-  } catch (const json::exception& e) {
-    wbwam::detail::raise("stats --input '" + path + "': malformed JSON: " + e.what());
-  }
+  // One input rule for every file the tool reads (io/file.hpp), strict JSON (io/json.hpp).
+  const json doc = wbwam::io::parse_json_strict(wbwam::io::read_input_file(path, "stats --input"), "stats --input");
   WBWAM_CHECK(doc.is_object(), "stats input: expected a JSON object {\"windows\": ..., \"mask\": ...}, got ",
               doc.type_name());
   for (const auto& [key, value] : doc.items())

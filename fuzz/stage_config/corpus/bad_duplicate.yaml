@@ -1,0 +1,3 @@
+stage: posttrain
+steps: 5
+steps: 6
