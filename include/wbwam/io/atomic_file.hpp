@@ -37,14 +37,14 @@ inline void write_file_atomically(const std::string& path, std::string_view byte
   const bool closed = std::fclose(f) == 0;
   if (!(written && flushed && closed)) {
     fs::remove(tmp, ec);
-    detail::raise(detail::concat("write_file_atomically: writing '", path, "' failed (", bytes.size(),
+    ::wbwam::detail::raise(::wbwam::detail::concat("write_file_atomically: writing '", path, "' failed (", bytes.size(),
                                  " bytes; disk full or I/O error); the previous file, if any, is unchanged"));
   }
   fs::rename(tmp, target, ec);
   if (ec) {
     std::error_code ignored;
     fs::remove(tmp, ignored);
-    detail::raise(detail::concat("write_file_atomically: renaming '", tmp, "' to '", path, "' failed: ", ec.message()));
+    ::wbwam::detail::raise(::wbwam::detail::concat("write_file_atomically: renaming '", tmp, "' to '", path, "' failed: ", ec.message()));
   }
 }
 

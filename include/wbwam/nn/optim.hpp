@@ -60,6 +60,24 @@ class adamw {
   const adamw_config& config() const { return cfg_; }
   const matrix<Scalar>& first_moment(std::size_t i) const { return m_[i]; }
   const matrix<Scalar>& second_moment(std::size_t i) const { return v_[i]; }
+  /// Restores the moments and the step count (a resume from a training checkpoint,
+  /// train/checkpoint.hpp): one m and one v per parameter, in registry order, of the shapes the
+  /// optimiser was built with, finite. Nothing changes when a check fails.
+  void restore(std::vector<matrix<Scalar>> m, std::vector<matrix<Scalar>> v, long steps) {
+    WBWAM_CHECK(m.size() == m_.size() && v.size() == v_.size(), "adamw::restore: expected ", m_.size(),
+                " first and second moments, got ", m.size(), " and ", v.size());
+    WBWAM_CHECK(steps >= 0, "adamw::restore: expected a step count >= 0, got ", steps);
+    for (std::size_t i = 0; i < m_.size(); ++i) {
+      WBWAM_CHECK(m[i].rows() == m_[i].rows() && m[i].cols() == m_[i].cols() && v[i].rows() == v_[i].rows() &&
+                      v[i].cols() == v_[i].cols(),
+                  "adamw::restore: the moments of '", names_[i], "' have the wrong shape");
+      WBWAM_CHECK(m[i].allFinite() && v[i].allFinite() && (v[i].array() >= Scalar(0)).all(), "adamw::restore: the moments of '",
+                  names_[i], "' hold NaN, inf or a negative second moment");
+    }
+    m_ = std::move(m);
+    v_ = std::move(v);
+    t_ = steps;
+  }
 
   /// One update of every parameter of `reg` (the registry it was built for) with learning rate lr.
   void step(parameter_registry<Scalar>& reg, double lr) {
