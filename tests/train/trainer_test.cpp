@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -24,8 +25,9 @@ using wbwam::test::error_of;
 namespace fs = std::filesystem;
 
 // Three short motions of 45 rows: smooth sinusoids on the 72 semantic dims (a different phase and
-// rate per episode and instruction), padding masked. Deterministic.
-std::vector<data::episode> tiny_episodes() {
+// rate per episode and instruction), padding masked. Deterministic. `still`: each episode holds one
+// pose (a different one per instruction), so the chunk is a function of the instruction alone.
+std::vector<data::episode> tiny_episodes(bool still = false) {
   const char* texts[] = {"raise both hands", "wave", "squat"};
   std::vector<data::episode> out;
   for (int e = 0; e < 3; ++e) {
@@ -38,7 +40,7 @@ std::vector<data::episode> tiny_episodes() {
     ep.mask = data::episode::mask_table::Zero(45, data::row_dim);
     for (index_t t = 0; t < 45; ++t)
       for (index_t d = 0; d < 72; ++d) {
-        ep.rows(t, d) = static_cast<float>(0.3 * std::sin(0.1 * (e + 1) * double(t) + 0.37 * double(d) + e));
+        ep.rows(t, d) = static_cast<float>(0.3 * std::sin((still ? 0.0 : 0.1 * (e + 1)) * double(t) + 0.37 * double(d) + 2 * e));
         ep.mask(t, d) = 1;
       }
     out.push_back(std::move(ep));
@@ -98,19 +100,28 @@ std::vector<nn::matrix<float>> snapshot(const train::trainer<float>& t) {
 }
 
 TEST(Trainer, LossFallsOnALearnableSet) {
-  auto cfg = tiny_config(80, false);
-  cfg.optimizer.lr = 1e-2;
+  auto cfg = tiny_config(60, false);
   cfg.batch_size = 8;
-  train::trainer<float> t(cfg, tiny_model(), tiny_episodes(), fresh_dir("loss"), quiet());
-  double first = 0, last = 0;
-  for (int i = 0; i < 80; ++i) {
+  model::mot_config m = tiny_model();  // a wider action expert than the gradient-check MoT
+  m.action_dim = 32;
+  m.action_ffn = 64;
+  train::trainer<float> t(cfg, m, tiny_episodes(true), fresh_dir("loss"), quiet());
+  // The probe: the mean loss over the batches and flow draws of steps 1000..1019 (never trained on
+  // as such), before and after 60 steps.
+  auto probe = [&] {
+    double sum = 0;
+    for (long s = 1000; s < 1020; ++s) sum += t.probe_loss(s).action / 20;
+    return sum;
+  };
+  const double before = probe();
+  EXPECT_EQ(t.probe_loss(1000).action, t.probe_loss(1000).action);  // deterministic
+  for (int i = 0; i < 60; ++i) {
     const train::step_result r = t.step();
     ASSERT_TRUE(std::isfinite(r.action));
     EXPECT_EQ(r.video, 0.0);  // no video in these samples
-    if (i < 10) first += r.action / 10;
-    if (i >= 70) last += r.action / 10;
   }
-  EXPECT_LT(last, 0.7 * first) << "mean action loss of steps 1-10: " << first << ", of steps 71-80: " << last;
+  const double after = probe();
+  EXPECT_LT(after, 0.7 * before) << "probe action loss before: " << before << ", after 60 steps: " << after;
 }
 
 TEST(Trainer, ResumeIsBitIdenticalToAnUninterruptedRun) {

@@ -82,6 +82,10 @@ class trainer {
   long run(long steps);
   /// One step (no logging, no checkpoint).
   step_result step();
+  /// The loss of the current weights on the batch and flow draws of step `probe_step` (a fixed
+  /// probe, e.g. to compare weights before and after training); nothing is updated and the sampler
+  /// does not advance (the gradients are left computed).
+  model::training_loss probe_loss(long probe_step);
 
   /// Writes a checkpoint (atomically) / restores one: refused, with nothing changed, for another
   /// layout, another model size (the error names the config field), another stage configuration, a
@@ -107,6 +111,7 @@ class trainer {
   trainer(const training_checkpoint_info& info, std::vector<data::episode> episodes, std::string out_dir,
           trainer_options options);
   void rebuild_normalizers();
+  model::training_result forward_backward(long at, bool advance_sampler);
   void finish_stage();
 
   stage_config config_;

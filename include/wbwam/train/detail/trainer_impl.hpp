@@ -144,12 +144,14 @@ void trainer<Scalar>::rebuild_normalizers() {
 }
 
 template <class Scalar>
-step_result trainer<Scalar>::step() {
-  WBWAM_CHECK(step_ < config_.steps, "trainer: the stage is complete (", config_.steps, " steps)");
+model::training_result trainer<Scalar>::forward_backward(long at, bool advance_sampler) {
   const auto b = static_cast<std::size_t>(config_.batch_size);
   draws_.resize(b);
   refs_.resize(b);
-  sampler_.next(draws_);
+  if (advance_sampler)
+    sampler_.next(draws_);
+  else
+    for (std::size_t i = 0; i < b; ++i) draws_[i] = sampler_.draw(static_cast<std::uint64_t>(at), i);
   for (std::size_t i = 0; i < b; ++i) refs_[i] = windows_[draws_[i]];
   data::assemble_batch<Scalar>(episodes_, refs_, &action_norm_, &state_norm_, batch_);
   samples_.clear();
@@ -160,20 +162,30 @@ step_result trainer<Scalar>::step() {
   }
   // Every draw of step s is a pure function of (seed, s): the sampler's by construction, the flow
   // step's from a generator seeded with SplitMix64(seed ⊕ SplitMix64(s)).
-  pcg32 g(detail::splitmix64(config_.seed ^ detail::splitmix64(static_cast<std::uint64_t>(step_))), 3);
+  pcg32 g(detail::splitmix64(config_.seed ^ detail::splitmix64(static_cast<std::uint64_t>(at))), 3);
   reg_.zero_grad();
   const std::span<const model::training_sample<Scalar>> batch(samples_);
-  model::training_result r;
   if (fk_) {
     data::assemble_batch<Scalar>(episodes_, refs_, nullptr, nullptr, raw_);  // un-normalized FK targets
     targets_.clear();
     for (std::size_t i = 0; i < b; ++i)
       targets_.emplace_back(raw_.sample_action(static_cast<index_t>(i)).leftCols(index_t(g1::body_dof)));
     fk_->set_targets(targets_);
-    r = model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_, *fk_);
-  } else {
-    r = model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_);
+    return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_, *fk_);
   }
+  return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_);
+}
+
+template <class Scalar>
+model::training_loss trainer<Scalar>::probe_loss(long probe_step) {
+  WBWAM_CHECK(probe_step >= 0, "trainer::probe_loss: expected a step >= 0, got ", probe_step);
+  return forward_backward(probe_step, false);
+}
+
+template <class Scalar>
+step_result trainer<Scalar>::step() {
+  WBWAM_CHECK(step_ < config_.steps, "trainer: the stage is complete (", config_.steps, " steps)");
+  const model::training_result r = forward_backward(step_, true);
   step_result out;
   out.loss = r.total;
   out.video = r.video;
