@@ -185,6 +185,18 @@ TEST(Trainer, RefusesACheckpointOfAnotherLayoutOrModelSize) {
   EXPECT_NE(error_of([&] { v.load_checkpoint(ckpt); }).find("stage configuration differs"), std::string::npos);
 }
 
+TEST(Trainer, RefusesToResumeOnOtherData) {
+  const std::string d = fresh_dir("other_data");
+  train::trainer<float> t(tiny_config(3, false), tiny_model(), tiny_episodes(), d, quiet());
+  t.run(3);
+  auto fewer = tiny_episodes();
+  fewer.pop_back();  // 2 episodes: the source has fewer windows than the sampler's state
+  const std::string msg = error_of([&] {
+    train::trainer<float> r(train::trainer<float>::resume_from{t.checkpoint_path(3)}, fewer, d, quiet());
+  });
+  EXPECT_NE(msg.find("mixture_sampler::restore: source 0 is 'robot'"), std::string::npos) << msg;
+}
+
 TEST(Trainer, RefusesATruncatedCheckpoint) {
   const std::string d = fresh_dir("truncated");
   train::trainer<float> t(tiny_config(3, false), tiny_model(), tiny_episodes(), d, quiet());
