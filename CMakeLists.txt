@@ -13,8 +13,16 @@ option(WBWAM_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(WBWAM_WITH_URDF "Provide wbwam::urdf (needs urdfdom)" ON)
 # wbwam::instances: the MoT, its inference engine and the nn modules for float and double compiled
 # once (src/instances); its users see WBWAM_EXTERN_TEMPLATES and skip those instantiations. The
-# tests, examples and tools link it; downstream projects may (opt-in), or stay header-only.
-option(WBWAM_BUILD_INSTANCES "Build wbwam::instances, the big templates compiled once" ${PROJECT_IS_TOP_LEVEL})
+# tests, examples and tools link it; downstream projects may (opt-in: -DWBWAM_BUILD_INSTANCES=ON,
+# build, install), or stay header-only.
+# On by default when this build compiles programs of its own (tests or examples); a header-only
+# configure-and-install leaves it off.
+if(WBWAM_BUILD_TESTS OR WBWAM_BUILD_EXAMPLES)
+  set(_wbwam_instances_default ON)
+else()
+  set(_wbwam_instances_default OFF)
+endif()
+option(WBWAM_BUILD_INSTANCES "Build wbwam::instances, the big templates compiled once" ${_wbwam_instances_default})
 # The sanitizer stage of scripts/test.sh compiles the kinematics and FK-loss tests (and the CLI's
 # fk commands) at -O0: at -O1 under AddressSanitizer the fully unrolled FK kernels cost minutes per
 # translation unit, at -O0 about half, and those tests run in well under a second either way.

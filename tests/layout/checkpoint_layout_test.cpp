@@ -90,8 +90,11 @@ TEST(LayoutCheckpoint, NameComesFromTheTypeAndAnotherLayoutIsRefusedNamingBoth) 
   EXPECT_NE(msg.find("the model uses action layout 'leg4', the file was made for layout 'arm4'"), std::string::npos)
       << msg;
   for (auto& p : reg3) EXPECT_TRUE((p.value.array() == 3.0f).all()) << p.name;
-  // The plain load still reads the file (the caller sees its layout).
-  EXPECT_EQ(load_checkpoint(file, reg3, net3).layout, "arm4");
+  // The untyped load knows only registered layout names (model::known_layout_dim): it refuses the
+  // file, naming the layout and the typed call that reads it.
+  const std::string plain = message_of([&] { load_checkpoint(file, reg3, net3); });
+  EXPECT_NE(plain.find("unknown action layout 'arm4'"), std::string::npos) << plain;
+  EXPECT_NE(plain.find("load_checkpoint_for<Layout>"), std::string::npos) << plain;
   std::remove(path.c_str());
 }
 
@@ -107,8 +110,10 @@ TEST(LayoutCheckpoint, WidthsAndStatsMustMatchTheLayout) {
   // Stats made for another layout are refused on save ...
   const std::string s = message_of([&] { save_checkpoint_for<arm4>(path, reg, net, stats_for("leg4")); });
   EXPECT_NE(s.find("the file's action stats are for layout 'leg4'"), std::string::npos) << s;
-  // ... and on load (a file written with the string API, stats naming another layout).
-  save_checkpoint(path, reg, net, checkpoint_info{"arm4", stats_for("leg4")});
+  // ... and on load (a file written by hand or by another tool: stats naming another layout).
+  auto md = checkpoint_metadata(net.config(), checkpoint_info{"arm4", stats_for("leg4")});
+  md[checkpoint_keys::tensor_crc32] = tensor_checksums(reg, io::dtype::f32);
+  io::save_safetensors(path, reg, md, io::dtype::f32);
   nn::parameter_registry<float> reg2;
   const mot<float> net2(reg2, mot_config_for<arm4>(test::tiny_mot_config()));
   const std::string l = message_of([&] { load_checkpoint_for<arm4>(path, reg2, net2); });

@@ -277,9 +277,12 @@ TEST(CheckpointLayout, UnknownLayoutsAndMismatchesAreRefused) {
   nn::parameter_registry<float> wide_reg2;
   const mot<float> wide2(wide_reg2, test::tiny_mot_config(96));
   EXPECT_EQ(load_checkpoint(path, wide_reg2, wide2).layout, "g1_wuji");
-  s.layout = "";
+  s.layout = "g1_wujx";
   e = test::error_of([&] { save_checkpoint(path, wide_reg, wide, checkpoint_info{"g1_wuji", s}); });
-  EXPECT_NE(e.find("the action stats are for layout '', the checkpoint's layout is 'g1_wuji'"), std::string::npos) << e;
+  EXPECT_NE(e.find("the action stats are for layout 'g1_wujx', the checkpoint's layout is 'g1_wuji'"), std::string::npos)
+      << e;
+  s.layout = "";  // unnamed stats (compute_stats' default) are accepted under any layout
+  EXPECT_NO_THROW(save_checkpoint(path, wide_reg, wide, checkpoint_info{"g1_wuji", s}));
 
   // On load, the metadata is checked the same way (a file written by hand or by another tool).
   auto md = checkpoint_metadata(wide.config(), checkpoint_info{"g1_wuji", std::nullopt});

@@ -180,7 +180,8 @@ inline std::optional<index_t> known_layout_dim(std::string_view name) {
 }
 
 /// Throws unless `layout` is "" or a layout of `layout_dim` padded dims equal to the model's
-/// action_channels, and the action stats (if any) carry the same layout and are at most that wide.
+/// action_channels, and the action stats (if any) are unnamed ("") or carry the same layout, and
+/// are at most that wide.
 /// `layout_dim` comes from the layout type on the typed path (save/load_checkpoint_for); without it
 /// the name must be a known one (`known_layout_dim`), so an unknown or misspelt name is refused.
 inline void check_layout(std::string_view layout,
@@ -196,8 +197,8 @@ inline void check_layout(std::string_view layout,
                 " action dims, the model config has action_channels ", c.action_channels);
   }
   if (stats) {
-    WBWAM_CHECK(stats->layout == layout, "checkpoint: the action stats are for layout '", stats->layout.substr(0, 60),
-                "', the checkpoint's layout is '", layout, "'");
+    WBWAM_CHECK(stats->layout.empty() || stats->layout == layout, "checkpoint: the action stats are for layout '",
+                stats->layout.substr(0, 60), "', the checkpoint's layout is '", layout, "'");
     WBWAM_CHECK(stats->dim <= c.action_channels, "checkpoint: the action stats are ", stats->dim,
                 " dims wide, the model has only ", c.action_channels, " action channels");
   }
