@@ -87,7 +87,8 @@ TEST(InputFile, AtomicWriteReplacesTheFileAndLeavesNoTemporary) {
   for (const auto& e : fs::directory_iterator(f.dir)) n += e.path().filename().string().rfind("out.bin", 0) == 0;
   EXPECT_EQ(n, 1u);
   const std::string e = error_of([&] { wbwam::io::write_file_atomically((f.dir / "nodir" / "x").string(), "x", "test"); });
-  EXPECT_TRUE(contains(e, "cannot create")) << e;
+  EXPECT_TRUE(contains(e, "the directory")) << e;
+  EXPECT_TRUE(contains(e, "does not exist")) << e;
 }
 
 TEST(InputFile, EveryLoaderRefusesDirectoriesFifosAndDevices) {

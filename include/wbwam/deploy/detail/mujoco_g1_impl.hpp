@@ -7,8 +7,8 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
-#include <regex>
 #include <sstream>
+#include <string_view>
 
 #include "wbwam/config.hpp"
 #include "wbwam/robots/g1.hpp"
@@ -16,22 +16,64 @@
 namespace wbwam::deploy {
 
 namespace detail {
-inline int regex_erase(std::string& text, const std::regex& re) {
+
+inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+
+/// Erases every ` name="…"` attribute (with the white space before it); returns how many. (Hand-written
+/// scans, not std::regex: GCC 12 reports false maybe-uninitialized warnings inside <regex> under
+/// the sanitizers, and the MJCF edits are four fixed patterns.)
+inline int erase_attribute(std::string& text, std::string_view name) {
+  const std::string key = std::string(name) + "=\"";
   int n = 0;
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it) ++n;
-  text = std::regex_replace(text, re, "");
+  std::size_t at = 0;
+  while ((at = text.find(key, at)) != std::string::npos) {
+    std::size_t begin = at;
+    while (begin > 0 && is_space(text[begin - 1])) --begin;
+    const std::size_t close = text.find('"', at + key.size());
+    if (begin == at || close == std::string::npos) {  // not a whole attribute: leave it
+      at += key.size();
+      continue;
+    }
+    text.erase(begin, close + 1 - begin);
+    at = begin;
+    ++n;
+  }
   return n;
 }
+
+/// Erases every self-closing `<tag …/>` element (and the white space after it) whose attribute text
+/// contains `must_contain` (empty: every one); returns how many.
+inline int erase_elements(std::string& text, std::string_view tag, std::string_view must_contain = {}) {
+  const std::string open = "<" + std::string(tag);
+  int n = 0;
+  std::size_t at = 0;
+  while ((at = text.find(open, at)) != std::string::npos) {
+    const std::size_t after = at + open.size();
+    const std::size_t end = text.find('>', after);
+    if (after >= text.size() || !is_space(text[after]) || end == std::string::npos || text[end - 1] != '/' ||
+        (!must_contain.empty() && text.substr(after, end - after).find(must_contain) == std::string::npos)) {
+      at = after;
+      continue;
+    }
+    std::size_t stop = end + 1;
+    while (stop < text.size() && is_space(text[stop])) ++stop;
+    text.erase(at, stop - at);
+    ++n;
+  }
+  return n;
+}
+
 }  // namespace detail
 
 inline std::string adapt_g1_mjcf(const std::string& mjcf, mjcf_adaptation* report, double armature) {
   WBWAM_CHECK(std::isfinite(armature) && armature >= 0, "adapt_g1_mjcf: expected armature >= 0, got ", armature);
   mjcf_adaptation r;
   std::string s = mjcf;
-  r.removed_attributes = detail::regex_erase(s, std::regex(R"(\s+actuatorfrc(range|limited)="[^"]*")"));
-  r.removed_mesh_assets = detail::regex_erase(s, std::regex(R"(<mesh\s[^>]*/>\s*)"));
-  r.removed_mesh_geoms = detail::regex_erase(s, std::regex(R"(<geom\s[^>]*type="mesh"[^>]*/>\s*)"));
-  r.removed_meshdir = detail::regex_erase(s, std::regex(R"(\s+meshdir="[^"]*")")) == 1;
+  r.removed_attributes =
+      detail::erase_attribute(s, "actuatorfrcrange") + detail::erase_attribute(s, "actuatorfrclimited");
+  r.removed_mesh_assets = detail::erase_elements(s, "mesh");
+  r.removed_mesh_geoms = detail::erase_elements(s, "geom", "type=\"mesh\"");
+  r.removed_meshdir = detail::erase_attribute(s, "meshdir") == 1;
   // 2.2.2 requires limited="true" next to range unless autolimits is on (its default from 2.3.0).
   const std::size_t compiler = s.find("<compiler");
   WBWAM_CHECK(compiler != std::string::npos && s.find("autolimits") == std::string::npos,
