@@ -23,7 +23,8 @@ inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c ==
 /// scans, not std::regex: GCC 12 reports false maybe-uninitialized warnings inside <regex> under
 /// the sanitizers, and the MJCF edits are four fixed patterns.)
 inline int erase_attribute(std::string& text, std::string_view name) {
-  const std::string key = std::string(name) + "=\"";
+  std::string key(name);  // appended, not operator+: GCC 12 warns falsely (-Wrestrict) on "…" + string
+  key += "=\"";
   int n = 0;
   std::size_t at = 0;
   while ((at = text.find(key, at)) != std::string::npos) {
@@ -44,7 +45,8 @@ inline int erase_attribute(std::string& text, std::string_view name) {
 /// Erases every self-closing `<tag …/>` element (and the white space after it) whose attribute text
 /// contains `must_contain` (empty: every one); returns how many.
 inline int erase_elements(std::string& text, std::string_view tag, std::string_view must_contain = {}) {
-  const std::string open = "<" + std::string(tag);
+  std::string open(1, '<');
+  open += tag;
   int n = 0;
   std::size_t at = 0;
   while ((at = text.find(open, at)) != std::string::npos) {
