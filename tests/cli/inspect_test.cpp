@@ -3,6 +3,7 @@
 // its dtype and shape, the layout, the config and the verified checksums; a flipped bit, a truncated
 // file, an unknown layout and a plain safetensors file are reported as such (exit 1, one line).
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -39,7 +40,7 @@ run_result run_cli(const std::string& args) {
   return r;
 }
 
-std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_cli_inspect_" + name; }
+std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_cli_inspect_" + std::to_string(::getpid()) + "_" + name; }
 
 std::string read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -2,6 +2,7 @@
 // `wbwam fk-loss --input FILE.json`: runs the CLI (compiled-in G1) on a stored batch and compares
 // its loss, metrics and gradient with the library evaluated here on the model built from the URDF.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -34,7 +35,7 @@ std::vector<double> flat(const json& j) {
 }
 
 json run_cli(const std::string& extra) {
-  const std::string out = testing::TempDir() + "fk_loss_cli_out.json";
+  const std::string out = testing::TempDir() + "fk_loss_cli_out_" + std::to_string(::getpid()) + ".json";
   const std::string cmd = std::string(WBWAM_CLI) + " fk-loss --input " + FK_LOSS_BATCH_JSON + extra + " > " + out;
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(out);

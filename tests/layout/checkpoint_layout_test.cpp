@@ -4,6 +4,7 @@
 // refuses a file made for another layout (naming both) before touching any weight, and a net whose
 // widths are not the layout's.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <string>
@@ -23,7 +24,7 @@ namespace {
 using arm4 = named_action_layout<"arm4", 4, block<"arm", 3>, block<"gripper", 1>>;
 using leg4 = named_action_layout<"leg4", 4, block<"leg", 4>>;
 
-std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_layout_checkpoint_" + name; }
+std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_layout_checkpoint_" + std::to_string(::getpid()) + "_" + name; }
 
 std::string message_of(const auto& f) {
   try {

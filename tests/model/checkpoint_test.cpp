@@ -5,6 +5,7 @@
 #include "wbwam/model/checkpoint.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -42,7 +43,7 @@ normalization_stats make_stats(pcg32& g) {
   return s;
 }
 
-std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_checkpoint_" + name; }
+std::string temp_path(const std::string& name) { return ::testing::TempDir() + "wbwam_checkpoint_" + std::to_string(::getpid()) + "_" + name; }
 
 // The JSON header of a safetensors file, parsed independently of wbwam's reader.
 nlohmann::json raw_header(const std::string& path) {

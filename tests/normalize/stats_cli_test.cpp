@@ -4,6 +4,7 @@
 // the reference's `wb_stats.py` `_masked_stats_2d` does (np.partition(v, k)[k], k = int(q·(n − 1)),
 // zero where no entry is valid), and its refusals of malformed input.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -31,8 +32,13 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
+// Per-process scratch names: ctest runs each test case as its own process, in parallel.
+std::string scratch(const std::string& name) {
+  return testing::TempDir() + "wbwam_stats_cli_" + std::to_string(::getpid()) + "_" + name;
+}
+
 run_result run_cli(const std::string& args) {
-  const std::string out = testing::TempDir() + "wbwam_stats_cli_out.txt", err = testing::TempDir() + "wbwam_stats_cli_err.txt";
+  const std::string out = scratch("out.txt"), err = scratch("err.txt");
   const std::string cmd = std::string(WBWAM_CLI) + " stats " + args + " > " + out + " 2> " + err;
   const int rc = std::system(cmd.c_str());
   return {rc, slurp(out), slurp(err)};
@@ -78,7 +84,7 @@ TEST(StatsCli, ReferenceOrderStatisticsOfAStoredWindowSet) {
 
 TEST(StatsCli, RefusesMalformedInputNamingTheKey) {
   auto expect_refused = [](const std::string& doc, const std::string& needle, const std::string& extra = "") {
-    const std::string path = testing::TempDir() + "wbwam_stats_cli_bad.json";
+    const std::string path = scratch("bad.json");
     std::ofstream(path) << doc;
     const run_result r = run_cli("--input " + path + extra);
     EXPECT_NE(r.rc, 0) << doc;
