@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include "fk_loss_batch_fixture.hpp"
 #include "wbwam/core/random.hpp"
 #include "wbwam/io/urdf.hpp"
 #include "wbwam/kinematics/fk_loss.hpp"
@@ -44,42 +45,8 @@ wbwam::normalizer make_normalizer(wbwam::pcg32& g, wbwam::index_t horizon) {
   return wbwam::normalizer(s);
 }
 
-struct batch_storage {
-  int B, T;
-  std::vector<double> v_hat, y_sigma, sigma, target, w_tau;
-  std::vector<std::uint8_t> dim_pad, step_pad;
-  wbwam::fk_loss_batch<double> view() const {
-    wbwam::fk_loss_batch<double> b;
-    b.batch = B;
-    b.horizon = T;
-    b.dim = D;
-    b.v_hat = v_hat.data();
-    b.y_sigma = y_sigma.data();
-    b.sigma = sigma.data();
-    b.target = target.data();
-    b.action_dim_is_pad = dim_pad.data();
-    b.action_is_pad = step_pad.data();
-    b.timestep_weight = w_tau.data();
-    return b;
-  }
-};
-
-batch_storage random_batch(wbwam::pcg32& g, int B, int T) {
-  batch_storage s{B, T, {}, {}, {}, {}, {}, {}, {}};
-  s.v_hat.resize(std::size_t(B * T * D));
-  s.y_sigma.resize(s.v_hat.size());
-  for (auto& x : s.v_hat) x = wbwam::normal(g, 0.0, 0.5);
-  for (auto& x : s.y_sigma) x = wbwam::normal(g, 0.0, 0.5);
-  s.target.resize(std::size_t(B * T * J));
-  for (auto& x : s.target) x = wbwam::uniform(g, -0.3, 0.3);
-  for (int b = 0; b < B; ++b) {
-    s.sigma.push_back(wbwam::uniform(g, 0.2, 0.9));
-    s.w_tau.push_back(wbwam::uniform(g, 0.5, 1.5));
-  }
-  s.dim_pad.assign(std::size_t(B * T * D), 0);
-  s.step_pad.assign(std::size_t(B * T), 0);
-  return s;
-}
+using fk_test::batch_storage;
+using fk_test::random_batch;
 
 int isaaclab_index(std::string_view name) {
   for (int i = 0; i < J; ++i)

@@ -22,45 +22,26 @@ the input dtype rather than casting to float32), so that it is the reference for
 """
 import json
 import math
-import struct
+import os
 import sys
 
-import numpy as np
 import torch
 import torch.nn as nn
 
 
-# --- safetensors by hand ---------------------------------------------------------------------
+# The safetensors reader and writer of tools/pt_to_safetensors.py (one implementation, by hand:
+# 8-byte little-endian header length, JSON header, raw little-endian data); every tensor here is F64.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+import pt_to_safetensors as _st  # noqa: E402
+
+
 def read_safetensors(path):
-    with open(path, "rb") as f:
-        raw = f.read()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8:8 + n].decode("utf-8"))
-    data = raw[8 + n:]
-    out = {}
-    for name, info in header.items():
-        if name == "__metadata__":
-            continue
-        begin, end = info["data_offsets"]
-        dt = {"F64": "<f8", "F32": "<f4"}[info["dtype"]]
-        out[name] = torch.tensor(np.frombuffer(data[begin:end], dtype=dt).reshape(info["shape"]).astype(np.float64))
-    return out
+    tensors, _ = _st.read_safetensors(path)
+    return {name: t.to(torch.float64) for name, t in tensors.items()}
 
 
 def write_safetensors(path, tensors):
-    header, blobs, offset = {}, [], 0
-    for name, t in tensors.items():
-        b = np.ascontiguousarray(t.detach().cpu().numpy().astype("<f8")).tobytes()
-        header[name] = {"dtype": "F64", "shape": list(t.shape), "data_offsets": [offset, offset + len(b)]}
-        blobs.append(b)
-        offset += len(b)
-    h = json.dumps(header).encode("utf-8")
-    h += b" " * ((8 - len(h) % 8) % 8)
-    with open(path, "wb") as f:
-        f.write(struct.pack("<Q", len(h)))
-        f.write(h)
-        for b in blobs:
-            f.write(b)
+    _st.write_safetensors(path, {name: t.detach().to(torch.float64) for name, t in tensors.items()}, {})
 
 
 # --- the module tree (official names) --------------------------------------------------------

@@ -16,53 +16,28 @@ Usage: mot_torch.py WEIGHTS INPUTS OUTPUTS GRADS
   OUTPUTS  written: "loss" [3] (total, video, action), "b<b>.v_video", "b<b>.v_action", "b<b>.d_text"
   GRADS    written: d loss / d parameter for every parameter of WEIGHTS, same names and shapes
 
-The safetensors format is parsed and written by hand (8-byte little-endian header length, JSON
+The safetensors files go through tools/pt_to_safetensors.py's reader and writer (by hand: 8-byte header length, JSON
 header, raw little-endian data); the computation runs in float64.
 """
-import json
 import math
-import struct
+import os
 import sys
 
-import numpy as np
 import torch
 
-DTYPES = {"F64": np.float64, "F32": np.float32, "F16": np.float16, "BF16": None,
-          "I64": np.int64, "I32": np.int32, "U8": np.uint8, "BOOL": np.bool_}
+# The safetensors reader and writer of tools/pt_to_safetensors.py (one implementation, by hand:
+# 8-byte little-endian header length, JSON header, raw little-endian data); every tensor here is F64.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+import pt_to_safetensors as _st  # noqa: E402
 
 
 def read_safetensors(path):
-    with open(path, "rb") as f:
-        raw = f.read()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8:8 + n].decode("utf-8"))
-    data = raw[8 + n:]
-    out = {}
-    for name, info in header.items():
-        if name == "__metadata__":
-            continue
-        begin, end = info["data_offsets"]
-        dt = DTYPES[info["dtype"]]
-        arr = np.frombuffer(data[begin:end], dtype=np.dtype(dt).newbyteorder("<")).reshape(info["shape"])
-        out[name] = torch.tensor(arr.astype(np.float64))
-    return out
+    tensors, _ = _st.read_safetensors(path)
+    return {name: t.to(torch.float64) for name, t in tensors.items()}
 
 
 def write_safetensors(path, tensors):
-    header, blobs, offset = {}, [], 0
-    for name, t in tensors.items():
-        arr = np.ascontiguousarray(t.detach().cpu().numpy().astype("<f8"))
-        b = arr.tobytes()
-        header[name] = {"dtype": "F64", "shape": list(arr.shape), "data_offsets": [offset, offset + len(b)]}
-        blobs.append(b)
-        offset += len(b)
-    h = json.dumps(header).encode("utf-8")
-    h += b" " * ((8 - len(h) % 8) % 8)
-    with open(path, "wb") as f:
-        f.write(struct.pack("<Q", len(h)))
-        f.write(h)
-        for b in blobs:
-            f.write(b)
+    _st.write_safetensors(path, {name: t.detach().to(torch.float64) for name, t in tensors.items()}, {})
 
 
 class Net:
