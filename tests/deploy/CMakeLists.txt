@@ -34,3 +34,6 @@ if(TARGET g1_deploy_sim)
   set_tests_properties(g1_deploy_sim_example PROPERTIES LABELS example)
 endif()
 wbwam_add_test(test_deploy_inpainting SOURCES chunk_inpainting_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_guidance SOURCES chunk_guidance_test.cpp LIBS wbwam_test_alloc_counter)
+# The MoT as a differentiable field for the guidance (a model TU: 1-3 min to compile).
+wbwam_add_test(test_deploy_mot_field SOURCES mot_action_field_test.cpp LIBS wbwam_test_alloc_counter)

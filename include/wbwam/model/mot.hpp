@@ -239,8 +239,19 @@ class mot {
     backward_impl(ws, d_video, d_action, &d_text);
   }
 
+  /// The same, and `d_action_in` [T, action_channels] receives (is overwritten with) the gradient with
+  /// respect to the NOISY ACTION INPUT of the last forward, i.e. the vector–Jacobian product
+  /// (∂v̂_action/∂x_action)ᵀ d_action (+ the video term through the joint attention when d_video ≠ 0).
+  /// Guidance at inference uses it (ΠGDM toward the previous chunk, deploy/chunk_guidance.hpp); the
+  /// parameter gradients are accumulated as by every backward (zero_grad clears them).
+  void backward_action_input(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action, mref<Scalar> d_action_in) const {
+    nn::check_shape(d_action_in, ws.xa[0].rows(), cfg_.action_channels, "mot backward d_action_in");
+    backward_impl(ws, d_video, d_action, nullptr, &d_action_in);
+  }
+
  private:
-  void backward_impl(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action, mref<Scalar>* d_text) const {
+  void backward_impl(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action, mref<Scalar>* d_text,
+                     mref<Scalar>* d_action_in = nullptr) const {
     const index_t sv = video_rows(ws), ta = ws.xa[0].rows();
     nn::check_shape(d_video, sv, cfg_.latent_channels, "mot backward d_video");
     nn::check_shape(d_action, ta, cfg_.action_channels, "mot backward d_action");
@@ -278,7 +289,10 @@ class mot {
       ws.dya.swap(ws.dxa);
     }
     if (video) patch_.backward(ws.patch, ws.dyv, nn::no_grad<Scalar>());
-    act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
+    if (d_action_in)
+      act_in_.backward(ws.act_in, ws.dya, *d_action_in);
+    else
+      act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
     if (video) time_v_.backward(ws.time_v, ws.de_v, ws.de0_v);
     time_a_.backward(ws.time_a, nn::no_grad<Scalar>(), ws.de0_a);
     nn::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
