@@ -37,3 +37,4 @@ wbwam_add_test(test_deploy_inpainting SOURCES chunk_inpainting_test.cpp LIBS wbw
 wbwam_add_test(test_deploy_guidance SOURCES chunk_guidance_test.cpp LIBS wbwam_test_alloc_counter)
 # The MoT as a differentiable field for the guidance (a model TU: 1-3 min to compile).
 wbwam_add_test(test_deploy_mot_field SOURCES mot_action_field_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_predictor_source SOURCES predictor_source_test.cpp LIBS wbwam_test_alloc_counter)
