@@ -1,27 +1,39 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The deployment loop on a simulated G1, with real threads on the steady clock:
-//   inference thread  chunk_scheduler's source: a flow-matching policy (20 Euler steps, seed 42)
+// The deployment loop on a simulated G1, with real threads on the monotonic clock:
+//   inference thread  chunk_scheduler's source: a StateChunkPredictor fed the live state row and the
+//                     active task's instruction, seed 42 (deploy/predictor_chunk_source.hpp)
 //   control thread    50 Hz: scheduler tick at 20 Hz, bridge, joint_pd_tracker -> SPSC -> writer
 //   writer thread     500 Hz: command_writer -> LowCmd_ -> the motor law on MuJoCo (the "robot"),
 //                     measured state -> SPSC -> control
-// The policy is any VelocityField; here the exact field of the linear path to a known reference
-// chunk (a checkpoint's network plugs in the same way). The pelvis is on a weld gantry
-// (deploy/mujoco_g1.hpp). Writes a JSON report (schema: docs/deploy.md) and prints `report: PATH`.
-// Usage: g1_deploy_sim [--seconds S] [--out FILE.json]
+// The policy is a trainer checkpoint (--checkpoint, train::policy<float>) or, without one, the exact
+// flow-matching field of the linear path to a known reference chunk (20 Euler steps from the seed-42
+// noise). The pelvis is on a weld gantry (deploy/mujoco_g1.hpp). Writes a JSON report (schema:
+// docs/deploy.md) and prints `report: PATH` last.
+// Usage: g1_deploy_sim [--seconds S] [--out FILE.json] [--checkpoint PATH] [--task TEXT]...
+//                      [--realtime] [--spin-us U]
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "wbwam/deploy.hpp"
 #include "wbwam/deploy/mujoco_g1.hpp"
+#include "wbwam/deploy/predictor_chunk_source.hpp"
+#include "wbwam/deploy/realtime.hpp"
 #include "wbwam/robots/g1.hpp"
+#if __has_include("wbwam/train/policy.hpp")
+#include "wbwam/train/policy.hpp"
+#define WBWAM_DEPLOY_HAS_TRAINED_POLICY 1
+#endif
 
 namespace {
 
@@ -30,15 +42,20 @@ namespace g1 = wbwam::g1;
 using json = nlohmann::json;
 using B = wbwam::eigen_backend<float>;
 
+// Task success (docs/deploy.md): the eval protocol's threshold (docs/eval.md, 50 mm): an executed
+// chunk succeeds when every one of the 13 FK-loss links stays within it of its commanded position at
+// every writer sample of the chunk.
+constexpr double success_threshold_m = 0.050;
+
 // The reference motion every joint follows (SDK index k), as in tests/deploy/mujoco_closed_loop_test.cpp.
 double q_ref(std::size_t k, double t) {
   return g1::default_pose_sdk[k] + 0.15 * std::sin(2 * M_PI * 0.5 * t + 0.3 * double(k)) * (1 - std::exp(-t / 0.3));
 }
 
-void reference_chunk(std::uint64_t id, chunk_buffer& out) {
+void reference_chunk(std::uint64_t n, chunk_buffer& out) {
   out.setZero();
   for (int row = 0; row < chunk_horizon; ++row) {
-    const double t = double(id - 1) * 1.0 + 0.05 * row;
+    const double t = double(n - 1) * 1.0 + 0.05 * row;
     for (std::size_t i = 0; i < g1::body_dof; ++i) {
       const std::size_t k = std::size_t(g1::isaaclab_from_sdk[i]);
       out(row, int(i)) = float(q_ref(k, t) - g1::default_pose_sdk[k]);
@@ -46,9 +63,11 @@ void reference_chunk(std::uint64_t id, chunk_buffer& out) {
   }
 }
 
-// The policy: v(x, σ) = (x − a)/σ toward the chunk a the request asks for.
-struct policy_source {
-  chunk_buffer target;
+// Without a checkpoint: a StateChunkPredictor whose n-th call samples (20 Euler steps, the seed's
+// noise) the exact field v(x, σ) = (x − a)/σ toward the n-th reference chunk a. It ignores the state
+// and the instruction (a trained network reads both).
+struct reference_predictor {
+  chunk_buffer target = chunk_buffer::Zero();
   struct field_t {
     const chunk_buffer* a;
     void operator()(B::const_view x, double sigma, B::view v) const {
@@ -56,10 +75,27 @@ struct policy_source {
       for (int i = 0; i < chunk_horizon * 96; ++i) v.data[i] = (x.data[i] - a->data()[i]) / s;
     }
   };
-  flow_chunk_source<field_t> flow{field_t{&target}};
+  std::uint64_t calls = 0;
+  chunk_buffer x = chunk_buffer::Zero();
+  std::unique_ptr<flow_chunk_source<field_t>> flow;
+  void predict(const Eigen::Ref<const Eigen::RowVectorXd>&, std::string_view, std::uint64_t seed, Eigen::MatrixXd& c) {
+    if (!flow) flow = std::make_unique<flow_chunk_source<field_t>>(field_t{&target}, [](chunk_buffer&) {}, 20, 5.0, seed);
+    reference_chunk(++calls, target);
+    (*flow)(calls, x);
+    c = x.cast<double>();
+  }
+};
+
+// The chunk source on the inference thread, pinned to CPU 0 with --realtime.
+template <class Source>
+struct inference_thread_source {
+  Source* src;
+  bool pin = false, first = true;
+  realtime_status status;
   void operator()(std::uint64_t id, chunk_buffer& out) {
-    reference_chunk(id, target);
-    flow(id, out);
+    if (first && pin) status = make_thread_realtime({0, 0, true});
+    first = false;
+    (*src)(id, out);
   }
 };
 
@@ -67,33 +103,54 @@ json series(const percentiles& p) {
   return {{"count", p.count}, {"p50", p.p50}, {"p99", p.p99}, {"max", p.max}, {"mean", p.mean}};
 }
 
-}  // namespace
+json load_average() {
+  std::ifstream f("/proc/loadavg");
+  double a = -1, b = -1, c = -1;
+  f >> a >> b >> c;
+  return json::array({a, b, c});
+}
 
-int main(int argc, char** argv) {
-  double seconds = 5.0;
+json status_json(const realtime_request& r, const realtime_status& s) {
+  return {{"sched_fifo_priority", r.fifo_priority}, {"sched_fifo", s.fifo}, {"sched_fifo_errno", s.fifo_errno},
+          {"cpu", r.cpu},                           {"pinned", s.pinned},   {"pin_errno", s.pin_errno},
+          {"timer_slack_1ns", s.timer_slack}};
+}
+
+struct options {
+  double seconds = 5.0;  // per task
   std::string out_path = "g1_deploy_sim_report.json";
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--out") && i + 1 < argc) out_path = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: g1_deploy_sim [--seconds S] [--out FILE.json]\n");
-      return 2;
-    }
-  }
-  if (!(seconds > 0 && seconds <= 600)) {
-    std::fprintf(stderr, "g1_deploy_sim: --seconds must be in (0, 600]\n");
-    return 2;
-  }
+  std::string checkpoint;
+  std::vector<std::string> tasks;
+  bool realtime = false;
+  double spin_us = 100;
+};
 
-  mujoco_g1 sim(std::string(WBWAM_DATA_DIR) + "/robots/g1/g1_29dof_rev_1_0.xml");
-  body_vector<double> q0;
-  for (std::size_t k = 0; k < g1::body_dof; ++k) q0(Eigen::Index(k)) = q_ref(k, 0.0);
-  sim.reset(q0);
+// One executed chunk's success bookkeeping (writer thread).
+struct chunk_window {
+  std::uint64_t chunk = 0;
+  double t_first = 0, t_last = 0;
+  long samples = 0;
+  bool ok = true;
+};
 
-  steady_clock_source clock;
+// The commanded joint positions of the row being executed (control → writer).
+struct commanded_row {
+  std::uint64_t chunk = 0;
+  body_vector<double> q = body_vector<double>::Zero();
+};
+
+template <class Predictor>
+int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vector<double>& q0, const json& policy_info) {
+  const std::size_t n_tasks = std::max<std::size_t>(opt.tasks.size(), 1);
+  const double total_seconds = opt.seconds * double(n_tasks);
+  const json load_start = load_average();
+
+  precise_clock clock(opt.spin_us * 1e-6);
   const double t_start = clock.now();
-  policy_source source;
-  chunk_scheduler sched(source, clock);
+  predictor_chunk_source<Predictor> source(predictor, opt.tasks.empty() ? std::vector<std::string>{""} : opt.tasks,
+                                           sim.state());
+  inference_thread_source<predictor_chunk_source<Predictor>> isource{&source, opt.realtime, true, {}};
+  chunk_scheduler sched(isource, clock);
   joint_pd_tracker<double> tracker;
   joint_targets<double> hold;
   hold.q = q0;
@@ -103,29 +160,37 @@ int main(int argc, char** argv) {
 
   spsc_ring<joint_targets<double>, 8> targets;
   spsc_ring<robot_state<double>, 8> states;
+  spsc_ring<commanded_row, 8> commanded;
   std::atomic<bool> stop{false}, scheduler_fault{false};
-  std::atomic<double> row_time{0.0};  // reference time of the row being executed
-  const std::size_t writer_cycles = std::size_t(seconds / 0.002);
-  loop_timing writer_timing(writer_cycles + 16), control_timing(std::size_t(seconds * 50) + 16);
+  const std::size_t writer_cycles = std::size_t(total_seconds / 0.002);
+  loop_timing writer_timing(writer_cycles + 16), control_timing(std::size_t(total_seconds * 50) + 16);
+  const int last_cpu = std::max(1, int(std::thread::hardware_concurrency())) - 1;
+  const realtime_request writer_rt{80, last_cpu, true}, control_rt{70, last_cpu, true};
+  realtime_status writer_st, control_st;
 
-  // Tracking error, accumulated by the writer thread after 0.5 s.
+  // Tracking error against the commanded motion, accumulated by the writer thread after 0.5 s.
   std::array<double, 29> joint_sq{}, joint_max{};
   long samples = 0;
   int torque_clamps = 0;
-  // 13-link error: the FK-loss links (robots/g1.hpp) in the pelvis frame, measured vs reference pose.
+  // 13-link error: the FK-loss links (robots/g1.hpp) in the pelvis frame, measured vs commanded pose.
   using Model = wbwam::robots::g1<double>;
   const Model fk_model;
   Model::data_type fk_measured(fk_model), fk_reference(fk_model);
   constexpr auto links = wbwam::robots::g1_fk_loss_frames::ids;
   std::array<double, links.size()> link_sq{}, link_max{};
-  body_vector<double> q_reference;
+  // Task success per executed chunk (preallocated: no allocation in the writer loop).
+  std::vector<chunk_window> windows;
+  windows.reserve(std::size_t(total_seconds) + 8);
+  chunk_window current;
 
   sched.start(true);
   std::thread control([&] {
+    if (opt.realtime) control_st = make_thread_realtime(control_rt);
     motion_chunk<double> motion;
     motion_window<double> window;
     bool have_window = false;
     long last_row_tick = -1;
+    std::uint64_t chunk_id = 0;
     body_vector<double> last_command = q0;
     robot_state<double> s = sim.state();
     run_periodic(clock, 0.02, stop, std::size_t(-1), [&](double t) {
@@ -133,53 +198,74 @@ int main(int argc, char** argv) {
       const long row_tick = long(std::floor((t - t_start) / 0.05));
       if (row_tick != last_row_tick) {  // 20 Hz
         last_row_tick = row_tick;
+        source.publish_state(s);
+        source.set_task(std::min(int(n_tasks) - 1, int((t - t_start) / opt.seconds)));
         const tick_result r = sched.tick();
         if (r.what == tick_result::kind::hold) scheduler_fault.store(true, std::memory_order_release);
         if (r.what == tick_result::kind::row || r.what == tick_result::kind::stale) {
           if (r.new_chunk) chunk_to_motion(r.chunk->cast<double>(), last_command, motion);
           motion_window_of(motion, r.row, window);
           have_window = true;
-          row_time.store(double(r.chunk_id - 1) * 1.0 + 0.05 * r.row, std::memory_order_release);
+          chunk_id = r.chunk_id;
         }
       }
       if (have_window) {
         joint_targets<double> target;
         tracker.update(window, s, target);
         targets.push(target);
+        commanded.push({chunk_id, target.q});
         last_command = target.q;
       }
     }, control_timing);
   });
 
+  if (opt.realtime) writer_st = make_thread_realtime(writer_rt);
   joint_targets<double> in;
+  commanded_row ref;
+  bool have_ref = false;
+  auto close_window = [&](bool final) {
+    // A chunk counts once it ran its 20 rows (≥ 0.9 s of samples); the first chunk (the start-up
+    // transition from the initial pose) never counts.
+    if (current.chunk > 1 && current.samples > 0 && current.t_last - current.t_first >= 0.9 &&
+        windows.size() < windows.capacity())
+      windows.push_back(current);
+    (void)final;
+  };
   run_periodic(clock, 0.002, stop, writer_cycles, [&](double t) {
     if (targets.pop_latest(in)) writer.set_target(in, t);
+    if (commanded.pop_latest(ref)) have_ref = true;
     const robot_state<double> s = sim.state();
     writer.set_state(s, t);
     if (scheduler_fault.load(std::memory_order_acquire) && !writer.latched()) writer.raise_fault(fault_external, t);
     torque_clamps += sim.apply(writer.step(t));
     sim.step();
     states.push(sim.state());
-    if (t - t_start >= 0.5) {
-      const double rt = row_time.load(std::memory_order_acquire);
+    if (have_ref && t - t_start >= 0.5) {
       const robot_state<double> now = sim.state();
       for (std::size_t k = 0; k < g1::body_dof; ++k) {
-        q_reference(Eigen::Index(k)) = q_ref(k, rt);
-        const double e = now.q(Eigen::Index(k)) - q_reference(Eigen::Index(k));
+        const double e = now.q(Eigen::Index(k)) - ref.q(Eigen::Index(k));
         joint_sq[k] += e * e;
         joint_max[k] = std::max(joint_max[k], std::abs(e));
       }
       wbwam::forward_kinematics(fk_model, fk_measured, now.q, wbwam::robots::g1_fk_loss_frames{});
-      wbwam::forward_kinematics(fk_model, fk_reference, q_reference, wbwam::robots::g1_fk_loss_frames{});
+      wbwam::forward_kinematics(fk_model, fk_reference, ref.q, wbwam::robots::g1_fk_loss_frames{});
+      if (ref.chunk != current.chunk) {
+        close_window(false);
+        current = chunk_window{ref.chunk, t, t, 0, true};
+      }
       for (std::size_t l = 0; l < links.size(); ++l) {
         const double e = (wbwam::frame_pose(fk_model, fk_measured, links[l]).p -
                           wbwam::frame_pose(fk_model, fk_reference, links[l]).p).norm();
         link_sq[l] += e * e;
         link_max[l] = std::max(link_max[l], e);
+        if (e > success_threshold_m) current.ok = false;
       }
+      current.t_last = t;
+      ++current.samples;
       ++samples;
     }
   }, writer_timing);
+  close_window(true);
   stop.store(true);
   control.join();
   sched.stop();
@@ -203,12 +289,33 @@ int main(int argc, char** argv) {
     link_sq_all += link_sq[l];
     link_mx = std::max(link_mx, link_max[l]);
   }
+  // Task success, overall and per task (the task of the chunk, as the source recorded it).
+  const auto& task_names = source.tasks();
+  std::vector<long> task_windows(task_names.size(), 0), task_successes(task_names.size(), 0);
+  long successes = 0;
+  for (const auto& w : windows) {
+    successes += w.ok;
+    const int k = source.task_of(w.chunk);
+    if (k >= 0 && std::size_t(k) < task_names.size()) {
+      ++task_windows[std::size_t(k)];
+      task_successes[std::size_t(k)] += w.ok;
+    }
+  }
+  auto rate = [](long s, long n) { return n > 0 ? json(double(s) / double(n)) : json(nullptr); };
+  json per_task = json::array();
+  if (!opt.tasks.empty())
+    for (std::size_t k = 0; k < task_names.size(); ++k)
+      per_task.push_back({{"task", task_names[k]},
+                          {"windows", task_windows[k]},
+                          {"successes", task_successes[k]},
+                          {"success_rate", rate(task_successes[k], task_windows[k])}});
   json warnings = json::array();
   for (int w : sim.warnings()) warnings.push_back(w);
   json report = {
       {"simulated_seconds", sim.time()},
       {"wall_seconds", clock.now() - t_start},
       {"gantry", "pelvis welded to the world (no balance controller)"},
+      {"policy", policy_info},
       {"tracking", {{"samples", samples},
                     {"joint_rms_rad", samples ? std::sqrt(sq / double(samples * 29)) : 0},
                     {"joint_max_rad", mx},
@@ -216,12 +323,28 @@ int main(int argc, char** argv) {
                     {"link_rms_m", samples ? std::sqrt(link_sq_all / double(samples * long(links.size()))) : 0},
                     {"link_max_m", link_mx},
                     {"per_link", link_json}}},
+      {"task_success", {{"threshold_m", success_threshold_m},
+                        {"rule", "an executed chunk (after the first) succeeds when all 13 FK-loss links stay within "
+                                 "threshold_m of their commanded positions (pelvis frame) at every 500 Hz sample"},
+                        {"windows", long(windows.size())},
+                        {"successes", successes},
+                        {"success_rate", rate(successes, long(windows.size()))},
+                        {"per_task", per_task}}},
       {"writer_timing_s", {{"period_error", series(writer_timing.period_error.summary())},
                            {"execution", series(writer_timing.execution.summary())},
                            {"overruns", writer_timing.overruns}}},
       {"control_timing_s", {{"period_error", series(control_timing.period_error.summary())},
                             {"execution", series(control_timing.execution.summary())},
                             {"overruns", control_timing.overruns}}},
+      {"realtime", {{"requested", opt.realtime},
+                    {"sleep", "clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) to deadline - spin, then spin"},
+                    {"spin_us", opt.spin_us},
+                    {"writer", opt.realtime ? status_json(writer_rt, writer_st) : json(nullptr)},
+                    {"control", opt.realtime ? status_json(control_rt, control_st) : json(nullptr)},
+                    {"inference", opt.realtime ? status_json({0, 0, true}, isource.status) : json(nullptr)},
+                    {"load_average_start", load_start},
+                    {"load_average_end", load_average()},
+                    {"cpus", std::thread::hardware_concurrency()}}},
       {"inference", {{"time_s", series(sr.inference_time)},
                      {"ratio_p99_of_1s_budget", sr.inference_ratio_p99},
                      {"delay_request_to_use_s", series(sr.delay)}}},
@@ -236,7 +359,7 @@ int main(int argc, char** argv) {
                          {"torque_clamps", torque_clamps}}},
       {"mujoco_warnings", {{"total", sim.warning_count()}, {"by_kind", warnings}}},
   };
-  const std::filesystem::path path(out_path);
+  const std::filesystem::path path(opt.out_path);
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::ofstream f(tmp);
@@ -247,13 +370,81 @@ int main(int argc, char** argv) {
     }
   }
   std::filesystem::rename(tmp, path);
-  std::printf("simulated %.2f s: joint RMS %.4f rad (max %.4f), 13-link RMS %.4f m, writer period error p99 %.1f us, inference ratio %.4f, "
-              "latches %llu, MuJoCo warnings %d\n",
+  std::printf("simulated %.2f s: joint RMS %.4f rad (max %.4f), 13-link RMS %.4f m, task success %ld/%zu, "
+              "writer period error p99 %.1f us, inference ratio %.4f, latches %llu, MuJoCo warnings %d\n",
               sim.time(), report["tracking"]["joint_rms_rad"].get<double>(), mx,
-              report["tracking"]["link_rms_m"].get<double>(),
+              report["tracking"]["link_rms_m"].get<double>(), successes, windows.size(),
               1e6 * writer_timing.period_error.summary().p99, sr.inference_ratio_p99,
               static_cast<unsigned long long>(ev.latches), sim.warning_count());
   std::printf("report: %s\n", std::filesystem::absolute(path).c_str());
   // Exit status: the physics must stay clean (no MuJoCo warning); timing-dependent events are reported, not judged.
   return sim.warning_count() == 0 ? 0 : 1;
+}
+
+const char* usage =
+    "usage: g1_deploy_sim [--seconds S] [--out FILE.json] [--checkpoint PATH] [--task TEXT]... [--realtime] "
+    "[--spin-us U]\n"
+    "  --seconds S        simulated span per task (default 5, at most 600)\n"
+    "  --checkpoint PATH  a trainer checkpoint (wbwam_train --out) as the policy; default: the exact field of a\n"
+    "                     known reference motion\n"
+    "  --task TEXT        an instruction (repeatable: the tasks run one after the other, S seconds each); the\n"
+    "                     report gives the task success per task\n"
+    "  --realtime         SCHED_FIFO and CPU pinning for the writer and control threads (reported if refused)\n"
+    "  --spin-us U        the writer's final spin before each deadline (default 100)\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  options opt;
+  for (int i = 1; i < argc; ++i) {
+    const bool has_value = i + 1 < argc;
+    if (!std::strcmp(argv[i], "--seconds") && has_value) opt.seconds = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--out") && has_value) opt.out_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--checkpoint") && has_value) opt.checkpoint = argv[++i];
+    else if (!std::strcmp(argv[i], "--task") && has_value) opt.tasks.emplace_back(argv[++i]);
+    else if (!std::strcmp(argv[i], "--realtime")) opt.realtime = true;
+    else if (!std::strcmp(argv[i], "--spin-us") && has_value) opt.spin_us = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--help")) {
+      std::fputs(usage, stdout);
+      return 0;
+    } else {
+      std::fprintf(stderr, "g1_deploy_sim: unknown or incomplete argument '%s'\n%s", argv[i], usage);
+      return 2;
+    }
+  }
+  if (!(opt.seconds > 0 && opt.seconds <= 600)) {
+    std::fprintf(stderr, "g1_deploy_sim: --seconds must be in (0, 600]\n");
+    return 2;
+  }
+  if (!(opt.spin_us >= 0 && opt.spin_us <= 1000)) {
+    std::fprintf(stderr, "g1_deploy_sim: --spin-us must be in [0, 1000]\n");
+    return 2;
+  }
+  if (opt.tasks.size() > 32) {
+    std::fprintf(stderr, "g1_deploy_sim: at most 32 --task\n");
+    return 2;
+  }
+  try {
+    mujoco_g1 sim(std::string(WBWAM_DATA_DIR) + "/robots/g1/g1_29dof_rev_1_0.xml");
+    body_vector<double> q0;
+    for (std::size_t k = 0; k < g1::body_dof; ++k) q0(Eigen::Index(k)) = q_ref(k, 0.0);
+    sim.reset(q0);
+    if (!opt.checkpoint.empty()) {
+#ifdef WBWAM_DEPLOY_HAS_TRAINED_POLICY
+      wbwam::train::policy<float> policy(opt.checkpoint);
+      static_assert(StateChunkPredictor<wbwam::train::policy<float>>);
+      return run(opt, policy, sim, q0, json{{"kind", "checkpoint"}, {"checkpoint", opt.checkpoint}});
+#else
+      std::fprintf(stderr, "g1_deploy_sim: this build has no trained-policy loader (wbwam/train/policy.hpp)\n");
+      return 2;
+#endif
+    }
+    reference_predictor reference;
+    return run(opt, reference, sim, q0,
+               json{{"kind", "reference_field"},
+                    {"note", "exact flow-matching field toward a known reference motion; ignores state and text"}});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "g1_deploy_sim: %s\n", e.what());
+    return 1;
+  }
 }

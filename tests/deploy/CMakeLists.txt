@@ -38,3 +38,14 @@ wbwam_add_test(test_deploy_guidance SOURCES chunk_guidance_test.cpp LIBS wbwam_t
 # The MoT as a differentiable field for the guidance (a model TU: 1-3 min to compile).
 wbwam_add_test(test_deploy_mot_field SOURCES mot_action_field_test.cpp LIBS wbwam_test_alloc_counter)
 wbwam_add_test(test_deploy_predictor_source SOURCES predictor_source_test.cpp LIBS wbwam_test_alloc_counter)
+# Two tasks one after the other (--task twice, 2 s each): the report has per-task success entries.
+if(TARGET g1_deploy_sim)
+  add_test(NAME g1_deploy_sim_tasks
+           COMMAND g1_deploy_sim --seconds 2 --task "wave the right hand" --task "squat"
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_tasks.json)
+  set_tests_properties(g1_deploy_sim_tasks PROPERTIES LABELS example
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[1-9][0-9]*.*\nreport: ")
+  add_test(NAME g1_deploy_sim_bad_checkpoint
+           COMMAND g1_deploy_sim --seconds 1 --checkpoint ${CMAKE_CURRENT_BINARY_DIR}/no_such_checkpoint.safetensors)
+  set_tests_properties(g1_deploy_sim_bad_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
+endif()
