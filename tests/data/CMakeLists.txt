@@ -7,3 +7,4 @@ wbwam_add_test(data_windows_test SOURCES windows_test.cpp LIBS wbwam_test_alloc_
 if(TARGET wbwam::json)
   wbwam_add_test(data_mixture_sampler_test SOURCES mixture_sampler_test.cpp LIBS wbwam::json wbwam_test_alloc_counter)
 endif()
+wbwam_add_test(data_action_representation_test SOURCES action_representation_test.cpp)

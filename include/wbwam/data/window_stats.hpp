@@ -40,6 +40,16 @@ struct window_stats {
 inline window_stats compute_window_stats(std::span<const episode> episodes, std::span<const std::size_t> subset = {},
                                          const window_stats_options& options = {});
 
+/// The same with the actions in representation `rep` (data/action_representation.hpp): chunk index
+/// s of base i pools rows[i + 1 + s] − rows[i] on the relative dims (valid where both rows' masks
+/// are 1), the raw row elsewhere — the stats of the windows assemble_batch(…, rep, …) normalizes.
+/// The state stats are the representation's too (the raw state rows). `absolute_actions` (and an
+/// absolute run-time representation) gives exactly the stats above. The relative pooling uses
+/// compute_stats per chunk index, one [bases, 1, dim] table at a time.
+template <ActionRepresentation R>
+window_stats compute_window_stats(std::span<const episode> episodes, std::span<const std::size_t> subset,
+                                  const window_stats_options& options, const R& rep);
+
 }  // namespace wbwam::data
 
 #include "wbwam/data/detail/window_stats_impl.hpp"

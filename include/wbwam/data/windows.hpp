@@ -23,6 +23,7 @@
 #include <span>
 #include <vector>
 
+#include "wbwam/data/action_representation.hpp"
 #include "wbwam/data/episode.hpp"
 #include "wbwam/normalize/normalizer.hpp"
 
@@ -57,6 +58,13 @@ template <class A, class M, class P, class PM>
 index_t assemble_window(const episode& e, index_t k, Eigen::MatrixBase<A>& action, Eigen::MatrixBase<M>& mask,
                         Eigen::MatrixBase<P>& proprio, Eigen::MatrixBase<PM>& proprio_mask);
 
+/// The same window in action representation `rep` (data/action_representation.hpp): the raw window,
+/// then encode_actions with its proprio (the relative dims minus the chunk-start state row k, masked
+/// where that state is invalid). `absolute_actions` gives exactly the window above.
+template <ActionRepresentation R, class A, class M, class P, class PM>
+index_t assemble_window(const episode& e, index_t k, const R& rep, Eigen::MatrixBase<A>& action,
+                        Eigen::MatrixBase<M>& mask, Eigen::MatrixBase<P>& proprio, Eigen::MatrixBase<PM>& proprio_mask);
+
 /// The 9 video frame indices of the window at k over a video of `frames` frames, and their padding.
 struct window_video {
   std::array<index_t, window_video_frames> index{};
@@ -87,6 +95,13 @@ struct window_batch {
 template <class Scalar>
 void assemble_batch(std::span<const episode> episodes, std::span<const window_ref> refs, const normalizer* action_norm,
                     const normalizer* state_norm, window_batch<Scalar>& out);
+
+/// The same with the actions in representation `rep` (encoded raw, before normalization, so
+/// `action_norm` must hold stats of that representation: compute_window_stats with `rep`); the
+/// proprio stays the raw state. `absolute_actions` gives exactly the batch above.
+template <class Scalar, ActionRepresentation R>
+void assemble_batch(std::span<const episode> episodes, std::span<const window_ref> refs, const R& rep,
+                    const normalizer* action_norm, const normalizer* state_norm, window_batch<Scalar>& out);
 
 }  // namespace wbwam::data
 

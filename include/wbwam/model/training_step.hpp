@@ -139,6 +139,13 @@ class training_fk_term {
   void set_targets(std::span<const cref<Scalar>> targets);
   /// How many targets wait for the next step (0 after a step).
   std::size_t pending_targets() const { return pending_; }
+  /// Per-sample joint offsets of the NEXT step, for actions learned relative to the chunk-start state
+  /// (data/action_representation.hpp): one [1, 29] row per sample (the raw chunk-start body state,
+  /// IsaacLab order), added to the joint zero before FK, so that q̂ = x̂₀ + s + q_zero and
+  /// q = target + s + q_zero are absolute again (the targets then are the relative ones). Copied;
+  /// consumed by the step like the targets. Without a call the joint zero alone is used (absolute
+  /// actions; exactly the term without this call). Non-finite values throw.
+  void set_joint_offsets(std::span<const cref<Scalar>> offsets);
 
   /// The FK loss of one prediction (a batch of one): adds λ_fk · scale · ∂FK/∂v̂_a into `da` and
   /// returns the FK loss. `va`, `ya`, `mask` (empty = all valid) [T, A]; target `b` of set_targets.
@@ -151,8 +158,11 @@ class training_fk_term {
                      double w_sigma,
                      mref<Scalar> da,
                      double scale);
-  /// Marks the targets used (the step calls it at its end).
-  void consume_targets() { pending_ = 0; }
+  /// Marks the targets (and joint offsets) used (the step calls it at its end).
+  void consume_targets() {
+    pending_ = 0;
+    pending_offsets_ = 0;
+  }
 
  private:
   fk_loss_model<Model> loss_;
@@ -162,6 +172,9 @@ class training_fk_term {
   std::vector<matrix<Scalar>> targets_;
   std::vector<fk_scalar> v_hat_, y_sigma_, target_, grad_;
   std::vector<std::uint8_t> dim_pad_, step_pad_;
+  std::size_t pending_offsets_ = 0;
+  std::vector<matrix<Scalar>> offsets_;
+  std::vector<fk_scalar> joint_zero_;
 };
 
 /// The backend the step's policies run on (each sample's [1, T, A] / [1, Sv, C] tensors, and the

@@ -78,6 +78,13 @@ void load_training_tensors(const io::safetensors_file& file, const training_chec
                            nn::parameter_registry<Scalar>& weights, nn::parameter_registry<Scalar>& text,
                            nn::adamw<Scalar>& opt);
 
+/// Loads the weights and the text embedding only (AdamW's moments are read and checked, not kept):
+/// the start of a new stage from a previous stage's checkpoint, or a trained policy. Every tensor is
+/// checked (present, shape, finite) before anything is overwritten.
+template <class Scalar>
+void load_training_weights(const io::safetensors_file& file, nn::parameter_registry<Scalar>& weights,
+                           nn::parameter_registry<Scalar>& text);
+
 }  // namespace wbwam::train
 
 #include "wbwam/train/detail/checkpoint_impl.hpp"

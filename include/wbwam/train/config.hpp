@@ -83,6 +83,13 @@ struct eval_config {             // docs/eval.md
   friend bool operator==(const eval_config&, const eval_config&) = default;
 };
 
+struct actions_config {           // §b.10 "Action representations"; data/action_representation.hpp
+  /// absolute (the reference default), relative, relative_with_absolute_vyaw or
+  /// absolute_with_relative_vyaw (data::action_representation_names)
+  std::string representation = "absolute";
+  friend bool operator==(const actions_config&, const actions_config&) = default;
+};
+
 /// One stage. `sources` maps a source name to its mixture weight (> 0; normalised by the sampler,
 /// `use_weight_normalization`).
 struct stage_config {
@@ -100,6 +107,7 @@ struct stage_config {
   stats_config stats;
   eval_config eval;
   std::map<std::string, double> sources;
+  actions_config actions;
   friend bool operator==(const stage_config&, const stage_config&) = default;
 };
 

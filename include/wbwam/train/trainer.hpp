@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "wbwam/data/action_representation.hpp"
 #include "wbwam/data/episode.hpp"
 #include "wbwam/data/mixture_sampler.hpp"
 #include "wbwam/data/window_stats.hpp"
@@ -78,6 +79,21 @@ class trainer {
   };
   trainer(resume_from resume, std::vector<data::episode> episodes, std::string out_dir, trainer_options options = {});
 
+  /// A new stage started from the weights of a previous stage's checkpoint (docs/trainer.md "Stage to
+  /// stage"): the MoT weights and the frozen text embedding (and its tokenizer) come from the file;
+  /// the optimiser (zero moments, step 0), the step count, the sampler and the configuration are the
+  /// new stage's. The stats are recomputed from the new stage's episodes (as the reference, whose
+  /// stages each compute the stats of their own archive) unless `keep_stats`. `model` must equal the
+  /// checkpoint's model config (else the error names the field); a checkpoint of another layout is
+  /// refused naming both layouts; `keep_stats` with another action representation or stats mode is
+  /// refused.
+  struct initialize_from {
+    std::string checkpoint;
+    bool keep_stats = false;  ///< keep the checkpoint's action and state stats
+  };
+  trainer(initialize_from init, stage_config config, model::mot_config model, std::vector<data::episode> episodes,
+          std::string out_dir, trainer_options options = {});
+
   /// Runs min(steps, remaining) optimiser steps; returns the number run.
   long run(long steps);
   /// One step (no logging, no checkpoint).
@@ -102,6 +118,8 @@ class trainer {
   const normalization_stats& action_stats() const { return stats_.action; }
   const normalization_stats& state_stats() const { return stats_.state; }
   const std::string& out_dir() const { return out_dir_; }
+  /// The action representation of the stage (config `actions.representation`).
+  const data::action_representation& representation() const { return repr_; }
   /// The path of the checkpoint written at `step`.
   std::string checkpoint_path(long step) const;
 
@@ -113,6 +131,8 @@ class trainer {
   void rebuild_normalizers();
   model::training_result forward_backward(long at, bool advance_sampler);
   void finish_stage();
+  void initialize_weights(const initialize_from& init);
+  void set_fk_joint_offsets();
 
   stage_config config_;
   trainer_options options_;
@@ -143,6 +163,10 @@ class trainer {
   model::training_workspace<Scalar> ws_;
   std::optional<csv_logger> csv_;
   std::optional<throughput_meter> meter_;
+  // Action representation (config `actions.representation`) and the FK term's chunk-start offsets.
+  data::action_representation repr_;
+  nn::matrix<Scalar> fk_offsets_;
+  std::vector<nn::cref<Scalar>> fk_offset_refs_;
 };
 
 /// The columns of the CSV log (after `step`).

@@ -78,9 +78,23 @@ inline window_video window_video_indices(index_t k, index_t frames) {
   return v;
 }
 
+template <ActionRepresentation R, class A, class M, class P, class PM>
+index_t assemble_window(const episode& e, index_t k, const R& rep, Eigen::MatrixBase<A>& action,
+                        Eigen::MatrixBase<M>& mask, Eigen::MatrixBase<P>& proprio, Eigen::MatrixBase<PM>& proprio_mask) {
+  const index_t v = assemble_window(e, k, action, mask, proprio, proprio_mask);
+  encode_actions(rep, action, mask, proprio, proprio_mask);
+  return v;
+}
+
 template <class Scalar>
 void assemble_batch(std::span<const episode> episodes, std::span<const window_ref> refs, const normalizer* action_norm,
                     const normalizer* state_norm, window_batch<Scalar>& out) {
+  assemble_batch(episodes, refs, absolute_actions{}, action_norm, state_norm, out);
+}
+
+template <class Scalar, ActionRepresentation R>
+void assemble_batch(std::span<const episode> episodes, std::span<const window_ref> refs, const R& rep,
+                    const normalizer* action_norm, const normalizer* state_norm, window_batch<Scalar>& out) {
   const auto b = static_cast<index_t>(refs.size());
   if (out.action.rows() != b * action_horizon || out.action.cols() != row_dim) {
     out.action.resize(b * action_horizon, row_dim);
@@ -100,7 +114,7 @@ void assemble_batch(std::span<const episode> episodes, std::span<const window_re
     auto m = out.mask.middleRows(i * action_horizon, action_horizon);
     auto p = out.proprio.row(i);
     auto pm = out.proprio_mask.row(i);
-    out.valid_steps[static_cast<std::size_t>(i)] = assemble_window(e, w.k, a, m, p, pm);
+    out.valid_steps[static_cast<std::size_t>(i)] = assemble_window(e, w.k, rep, a, m, p, pm);
     out.has_video[static_cast<std::size_t>(i)] = e.video.empty() ? 0 : 1;
     if (action_norm) {
       action_norm->normalize(a);

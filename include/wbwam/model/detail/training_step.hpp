@@ -47,6 +47,19 @@ void training_fk_term<Model, Scalar>::set_targets(std::span<const cref<Scalar>> 
 }
 
 template <KinematicModel Model, class Scalar>
+void training_fk_term<Model, Scalar>::set_joint_offsets(std::span<const cref<Scalar>> offsets) {
+  if (offsets_.size() < offsets.size()) offsets_.resize(offsets.size());
+  for (std::size_t b = 0; b < offsets.size(); ++b) {
+    const auto& o = offsets[b];
+    nn::check_shape(o, 1, index_t(g1::body_dof), "training_fk_term::set_joint_offsets offset");
+    WBWAM_CHECK(o.allFinite(), "training_fk_term::set_joint_offsets: offset ", b, " holds NaN or inf");
+    nn::ensure_shape(offsets_[b], 1, o.cols());
+    offsets_[b] = o;
+  }
+  pending_offsets_ = offsets.size();
+}
+
+template <KinematicModel Model, class Scalar>
 double training_fk_term<Model, Scalar>::sample_term(std::size_t b,
                                                     cref<Scalar> mask,
                                                     cref<Scalar> va,
@@ -92,6 +105,16 @@ double training_fk_term<Model, Scalar>::sample_term(std::size_t b,
   fb.action_dim_is_pad = dim_pad_.data();
   fb.action_is_pad = step_pad_.data();
   fb.timestep_weight = &w;
+  if (pending_offsets_ > 0) {  // relative actions: the chunk-start state added to the joint zero
+    WBWAM_CHECK(pending_offsets_ == pending_, "training_fk_term: ", pending_offsets_, " joint offsets for ", pending_,
+                " targets");
+    joint_zero_.resize(static_cast<std::size_t>(j));
+    for (index_t k = 0; k < j; ++k)
+      joint_zero_[static_cast<std::size_t>(k)] =
+          static_cast<F>(loss_.parameters().joint_zero[static_cast<std::size_t>(k)] +
+                         static_cast<double>(offsets_[b](0, k)));
+    fb.joint_zero = joint_zero_.data();
+  }
   const auto r = fk_loss_value_and_gradient(loss_, *data_, fb, grad_.data());
   const double k = lambda_ * scale;
   for (index_t r0 = 0; r0 < t; ++r0)

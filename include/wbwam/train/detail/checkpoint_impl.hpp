@@ -134,4 +134,15 @@ void load_training_tensors(const io::safetensors_file& file, const training_chec
   for (std::size_t i = 0; i < nt; ++i) text[i].value = std::move(bundle[n + i].value);
 }
 
+template <class Scalar>
+void load_training_weights(const io::safetensors_file& file, nn::parameter_registry<Scalar>& weights,
+                           nn::parameter_registry<Scalar>& text) {
+  nn::parameter_registry<Scalar> bundle;
+  detail::add_bundle_shapes(bundle, weights, text);
+  io::load_safetensors(file, bundle);  // strict: every tensor present, of its shape, finite; no stranger
+  const std::size_t n = weights.size(), nt = text.size();
+  for (std::size_t i = 0; i < n; ++i) weights[i].value = std::move(bundle[i].value);
+  for (std::size_t i = 0; i < nt; ++i) text[i].value = std::move(bundle[n + i].value);
+}
+
 }  // namespace wbwam::train

@@ -230,6 +230,7 @@ inline const std::vector<leaf>& leaves() {
       {"eval.success_threshold_mm", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.success_threshold_mm = read_number(n, p, 0, 10000, true); }},
       {"eval.executed_steps", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.executed_steps = int(read_integer(n, p, 1, 32)); }},
       {"eval.interval", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.interval = long(read_integer(n, p, 0, 1'000'000'000)); }},
+      {"actions.representation", [](stage_config& c, const YAML::Node& n, const place& p) { c.actions.representation = read_choice(n, p, {"absolute", "relative", "relative_with_absolute_vyaw", "absolute_with_relative_vyaw"}); }},
   };
   (void)inf;
   return table;
@@ -259,7 +260,7 @@ inline std::string known_keys(std::string_view section) {
   }
   if (section.empty()) {
     s = "stage, " + s;
-    for (std::string_view sec : {"optimizer", "schedule", "flow", "loss", "fk_loss", "stats", "eval", "sources"})
+    for (std::string_view sec : {"optimizer", "schedule", "flow", "loss", "fk_loss", "stats", "eval", "sources", "actions"})
       s += ", " + std::string(sec);
   }
   return s;
@@ -484,6 +485,8 @@ inline std::string to_yaml(const stage_config& c) {
     << "  interval: " << c.eval.interval << "\n"
     << "sources:\n";
   for (const auto& [name, w] : c.sources) o << "  " << name << ": " << number_text(w) << "\n";
+  o << "actions:\n"
+    << "  representation: " << c.actions.representation << "\n";
   return o.str();
 }
 

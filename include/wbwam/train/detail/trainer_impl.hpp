@@ -38,7 +38,11 @@ inline data::window_stats trainer_stats(std::span<const data::episode> episodes,
   o.mode = parse_norm_mode(c.stats.mode);
   o.downsample = c.stats.downsample_rate;
   o.layout = std::string(g1_wuji_layout::name);
-  return data::compute_window_stats(episodes, {}, o);
+  return data::compute_window_stats(episodes, {}, o, data::action_representation::from_name(c.actions.representation));
+}
+
+inline model::hashing_tokenizer checkpoint_tokenizer(const std::string& path) {
+  return read_training_checkpoint_info(io::safetensors_file::read(path), g1_wuji_layout::name).tokenizer;
 }
 
 inline nn::adamw_config trainer_adamw(const optimizer_config& o) {
@@ -111,10 +115,56 @@ trainer<Scalar>::trainer(stage_config config, model::mot_config model, std::vect
   std::filesystem::create_directories(out_dir_, ec);
   WBWAM_CHECK(std::filesystem::is_directory(out_dir_), "trainer: cannot create the output folder '", out_dir_,
               "'", ec ? ": " + ec.message() : std::string());
+  repr_ = data::action_representation::from_name(config_.actions.representation);
   pcg32 g_init(config_.seed, 1);
   net_.init_default(g_init);
   text_enc_.init_default(g_init, options_.text_std);
   rebuild_normalizers();
+}
+
+template <class Scalar>
+trainer<Scalar>::trainer(initialize_from init, stage_config config, model::mot_config model,
+                         std::vector<data::episode> episodes, std::string out_dir, trainer_options options)
+    : trainer(std::move(config), model, std::move(episodes), std::move(out_dir),
+              detail::with_tokenizer(options, detail::checkpoint_tokenizer(init.checkpoint))) {
+  initialize_weights(init);
+}
+
+template <class Scalar>
+void trainer<Scalar>::initialize_weights(const initialize_from& init) {
+  const io::safetensors_file file = io::safetensors_file::read(init.checkpoint);
+  const training_checkpoint_info info = read_training_checkpoint_info(file, g1_wuji_layout::name);
+  model::check_config_matches(net_.config(), info.model);
+  if (init.keep_stats) {
+    WBWAM_CHECK(info.config.actions.representation == config_.actions.representation, "training checkpoint '",
+                init.checkpoint, "': keep_stats: its stats are of action representation '",
+                info.config.actions.representation, "', the stage's is '", config_.actions.representation, "'");
+    WBWAM_CHECK(info.config.stats.mode == config_.stats.mode, "training checkpoint '", init.checkpoint,
+                "': keep_stats: its stats are of mode '", info.config.stats.mode, "', the stage's is '",
+                config_.stats.mode, "'");
+    const normalizer check_action(info.action_stats), check_state(info.state_stats);  // validated before the load
+  }
+  load_training_weights(file, reg_, text_reg_);  // all or nothing
+  if (init.keep_stats) {
+    stats_.action = info.action_stats;
+    stats_.state = info.state_stats;
+  }
+  rebuild_normalizers();  // also re-encodes the texts with the loaded embedding
+}
+
+template <class Scalar>
+void trainer<Scalar>::set_fk_joint_offsets() {
+  // Relative body dims: the FK term adds the raw chunk-start state back before FK.
+  const auto b = static_cast<index_t>(refs_.size()), j = index_t(g1::body_dof);
+  bool any = false;
+  for (index_t k = 0; k < j; ++k) any = any || repr_.is_relative(k);
+  if (!any) return;
+  nn::ensure_shape(fk_offsets_, b, j);
+  for (index_t i = 0; i < b; ++i)
+    for (index_t k = 0; k < j; ++k) fk_offsets_(i, k) = repr_.is_relative(k) ? raw_.proprio(i, k) : Scalar(0);
+  fk_offset_refs_.clear();
+  for (index_t i = 0; i < b; ++i) fk_offset_refs_.emplace_back(fk_offsets_.row(i));
+  fk_->set_joint_offsets(fk_offset_refs_);
 }
 
 template <class Scalar>
@@ -153,7 +203,7 @@ model::training_result trainer<Scalar>::forward_backward(long at, bool advance_s
   else
     for (std::size_t i = 0; i < b; ++i) draws_[i] = sampler_.draw(static_cast<std::uint64_t>(at), i);
   for (std::size_t i = 0; i < b; ++i) refs_[i] = windows_[draws_[i]];
-  data::assemble_batch<Scalar>(episodes_, refs_, &action_norm_, &state_norm_, batch_);
+  data::assemble_batch<Scalar>(episodes_, refs_, repr_, &action_norm_, &state_norm_, batch_);
   samples_.clear();
   for (std::size_t i = 0; i < b; ++i) {
     const auto bi = static_cast<index_t>(i);
@@ -166,11 +216,12 @@ model::training_result trainer<Scalar>::forward_backward(long at, bool advance_s
   reg_.zero_grad();
   const std::span<const model::training_sample<Scalar>> batch(samples_);
   if (fk_) {
-    data::assemble_batch<Scalar>(episodes_, refs_, nullptr, nullptr, raw_);  // un-normalized FK targets
+    data::assemble_batch<Scalar>(episodes_, refs_, repr_, nullptr, nullptr, raw_);  // un-normalized FK targets
     targets_.clear();
     for (std::size_t i = 0; i < b; ++i)
       targets_.emplace_back(raw_.sample_action(static_cast<index_t>(i)).leftCols(index_t(g1::body_dof)));
     fk_->set_targets(targets_);
+    set_fk_joint_offsets();
     return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_, *fk_);
   }
   return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_);
