@@ -30,10 +30,7 @@
 #include "wbwam/deploy/predictor_chunk_source.hpp"
 #include "wbwam/deploy/realtime.hpp"
 #include "wbwam/robots/g1.hpp"
-#if __has_include("wbwam/train/policy.hpp")
 #include "wbwam/train/policy.hpp"
-#define WBWAM_DEPLOY_HAS_TRAINED_POLICY 1
-#endif
 
 namespace {
 
@@ -430,14 +427,12 @@ int main(int argc, char** argv) {
     for (std::size_t k = 0; k < g1::body_dof; ++k) q0(Eigen::Index(k)) = q_ref(k, 0.0);
     sim.reset(q0);
     if (!opt.checkpoint.empty()) {
-#ifdef WBWAM_DEPLOY_HAS_TRAINED_POLICY
       wbwam::train::policy<float> policy(opt.checkpoint);
       static_assert(StateChunkPredictor<wbwam::train::policy<float>>);
-      return run(opt, policy, sim, q0, json{{"kind", "checkpoint"}, {"checkpoint", opt.checkpoint}});
-#else
-      std::fprintf(stderr, "g1_deploy_sim: this build has no trained-policy loader (wbwam/train/policy.hpp)\n");
-      return 2;
-#endif
+      const auto& info = policy.checkpoint();
+      return run(opt, policy, sim, q0,
+                 json{{"kind", "checkpoint"}, {"checkpoint", opt.checkpoint}, {"layout", info.layout}, {"training_step", info.step},
+                      {"denoise_steps", policy.options().denoise_steps}});
     }
     reference_predictor reference;
     return run(opt, reference, sim, q0,

@@ -44,8 +44,17 @@ if(TARGET g1_deploy_sim)
            COMMAND g1_deploy_sim --seconds 2 --task "wave the right hand" --task "squat"
                    --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_tasks.json)
   set_tests_properties(g1_deploy_sim_tasks PROPERTIES LABELS example
-                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[1-9][0-9]*.*\nreport: ")
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[1-9][0-9]*.*MuJoCo warnings 0\nreport: ")
   add_test(NAME g1_deploy_sim_bad_checkpoint
            COMMAND g1_deploy_sim --seconds 1 --checkpoint ${CMAKE_CURRENT_BINARY_DIR}/no_such_checkpoint.safetensors)
   set_tests_properties(g1_deploy_sim_bad_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
+endif()
+# The application on a checkpoint the trainer wrote (the wbwam_train_smoke fixture of tests/train).
+if(TARGET g1_deploy_sim AND TARGET wbwam_train)
+  add_test(NAME g1_deploy_sim_checkpoint
+           COMMAND g1_deploy_sim --seconds 2 --task "walk forward"
+                   --checkpoint ${PROJECT_BINARY_DIR}/tests/train/wbwam_train_smoke/checkpoint_00000002.safetensors
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_checkpoint.json)
+  set_tests_properties(g1_deploy_sim_checkpoint PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
 endif()
