@@ -18,7 +18,9 @@
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include "wbwam/core/random.hpp"
 #include "wbwam/deploy.hpp"
 #include "wbwam/deploy/realtime.hpp"
 #include "wbwam/robots/g1.hpp"
@@ -35,17 +37,31 @@ std::string loadavg() {
   return a + " " + b + " " + c;
 }
 
-// A field with the arithmetic of a small network: v = tanh(x·W1)·W2 − x over the [32, 96] chunk.
+// A field with the arithmetic of a small network: v = tanh(x·W1)·W2 − x over the [32, 96] chunk
+// (hidden width 512; plain loops, about 6 MFLOP per evaluation).
 struct mlp_field {
-  using mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  mat w1 = mat::Random(96, 512) * 0.1f, w2 = mat::Random(512, 96) * 0.1f, h = mat::Zero(chunk_horizon, 512);
+  static constexpr int D = 96, H = 512;
+  std::vector<float> w1, w2, h;
+  mlp_field() : w1(std::size_t(D * H)), w2(std::size_t(H * D)), h(std::size_t(H)) {
+    wbwam::pcg32 g(1);
+    for (auto& w : w1) w = float(0.1 * wbwam::standard_normal(g));
+    for (auto& w : w2) w = float(0.1 * wbwam::standard_normal(g));
+  }
   void operator()(B::const_view x, double, B::view v) {
-    Eigen::Map<const chunk_buffer> X(x.data);
-    Eigen::Map<chunk_buffer> V(v.data);
-    h.noalias() = X * w1;
-    h = h.array().tanh().matrix();
-    V.noalias() = h * w2;
-    V -= X;
+    for (int r = 0; r < chunk_horizon; ++r) {
+      const float* xr = x.data + r * D;
+      float* vr = v.data + r * D;
+      for (int j = 0; j < H; ++j) {
+        float a = 0;
+        for (int i = 0; i < D; ++i) a += xr[i] * w1[std::size_t(i * H + j)];
+        h[std::size_t(j)] = std::tanh(a);
+      }
+      for (int i = 0; i < D; ++i) {
+        float a = 0;
+        for (int j = 0; j < H; ++j) a += h[std::size_t(j)] * w2[std::size_t(j * D + i)];
+        vr[i] = a - xr[i];
+      }
+    }
   }
 };
 

@@ -128,6 +128,7 @@ struct chunk_window {
   double t_first = 0, t_last = 0;
   long samples = 0;
   bool ok = true;
+  double max_link = 0;  // the largest 13-link error over the chunk [m]
 };
 
 // The commanded joint positions of the row being executed (control → writer).
@@ -248,7 +249,7 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
       wbwam::forward_kinematics(fk_model, fk_reference, ref.q, wbwam::robots::g1_fk_loss_frames{});
       if (ref.chunk != current.chunk) {
         close_window(false);
-        current = chunk_window{ref.chunk, t, t, 0, true};
+        current = chunk_window{ref.chunk, t, t, 0, true, 0.0};
       }
       for (std::size_t l = 0; l < links.size(); ++l) {
         const double e = (wbwam::frame_pose(fk_model, fk_measured, links[l]).p -
@@ -256,6 +257,7 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
         link_sq[l] += e * e;
         link_max[l] = std::max(link_max[l], e);
         if (e > success_threshold_m) current.ok = false;
+        current.max_link = std::max(current.max_link, e);
       }
       current.t_last = t;
       ++current.samples;
@@ -290,8 +292,11 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
   const auto& task_names = source.tasks();
   std::vector<long> task_windows(task_names.size(), 0), task_successes(task_names.size(), 0);
   long successes = 0;
+  json per_chunk = json::array();
   for (const auto& w : windows) {
     successes += w.ok;
+    per_chunk.push_back({{"chunk", w.chunk}, {"task", source.task_of(w.chunk)}, {"max_link_error_m", w.max_link},
+                         {"success", w.ok}});
     const int k = source.task_of(w.chunk);
     if (k >= 0 && std::size_t(k) < task_names.size()) {
       ++task_windows[std::size_t(k)];
@@ -326,7 +331,8 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
                         {"windows", long(windows.size())},
                         {"successes", successes},
                         {"success_rate", rate(successes, long(windows.size()))},
-                        {"per_task", per_task}}},
+                        {"per_task", per_task},
+                        {"per_chunk", per_chunk}}},
       {"writer_timing_s", {{"period_error", series(writer_timing.period_error.summary())},
                            {"execution", series(writer_timing.execution.summary())},
                            {"overruns", writer_timing.overruns}}},
