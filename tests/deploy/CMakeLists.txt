@@ -58,3 +58,4 @@ if(TARGET g1_deploy_sim AND TARGET wbwam_train)
   set_tests_properties(g1_deploy_sim_checkpoint PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
                        PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
 endif()
+wbwam_add_test(test_deploy_precise_clock SOURCES precise_clock_test.cpp)
