@@ -10,7 +10,7 @@
 // noise). The pelvis is on a weld gantry (deploy/mujoco_g1.hpp). Writes a JSON report (schema:
 // docs/deploy.md) and prints `report: PATH` last.
 // Usage: g1_deploy_sim [--seconds S] [--out FILE.json] [--checkpoint PATH] [--task TEXT]...
-//                      [--realtime] [--spin-us U]
+//                      [--realtime] [--spin-us U] [--guidance]
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "wbwam/deploy.hpp"
+#include "wbwam/deploy/mot_action_field.hpp"
 #include "wbwam/deploy/mujoco_g1.hpp"
 #include "wbwam/deploy/predictor_chunk_source.hpp"
 #include "wbwam/deploy/realtime.hpp"
@@ -83,6 +84,48 @@ struct reference_predictor {
   }
 };
 
+// --guidance: the checkpoint's network sampled by guided_chunk_source (ΠGDM toward the previous
+// chunk, deploy/chunk_guidance.hpp) instead of the policy's own engine, on exactly what the network
+// sees there (the policy's normalized proprio and text embedding, its validity mask, the seed-42
+// noise, 20 Euler steps, shift 5), then the policy's post-processing: unnormalize, decode the
+// relative dims against the state (train/policy.hpp). The policy's own call runs first to prepare
+// those inputs (its unguided chunk is not used).
+struct guided_policy {
+  struct field_ref {
+    mot_action_field<float>* f;
+    void operator()(B::const_view x, double sigma, B::view v) { (*f)(x, sigma, v); }
+    void vjp(B::const_view e, B::view out) { f->vjp(e, out); }
+  };
+  wbwam::train::policy<float>& policy;
+  mot_action_field<float> field;
+  guided_chunk_source<field_ref> source;
+  Eigen::MatrixXd unguided;
+  chunk_buffer x = chunk_buffer::Zero();
+  wbwam::nn::matrix<float> xn;
+
+  guided_policy(wbwam::train::policy<float>& p, const guidance_config& c)
+      : policy(p), field(p.net()), source(field_ref{&field}, c, [](chunk_buffer&) {}, p.options().denoise_steps,
+                                          p.options().shift, 42) {
+    WBWAM_CHECK(p.horizon() == chunk_horizon && p.action_mask().cols() == 96,
+                "g1_deploy_sim --guidance: expected a policy of [32, 96] chunks, got [", p.horizon(), ", ",
+                p.action_mask().cols(), "]");
+    const chunk_buffer mask = p.action_mask();
+    source.set_mask(mask);
+  }
+  guided_policy(const guided_policy&) = delete;
+  void predict(const Eigen::Ref<const Eigen::RowVectorXd>& state, std::string_view text, std::uint64_t seed,
+               Eigen::MatrixXd& chunk) {
+    WBWAM_CHECK(seed == 42, "g1_deploy_sim --guidance: the guided source samples the seed-42 noise, got seed ", seed);
+    policy.predict(state, text, seed, unguided);
+    field.set_observation(policy.last_text(), policy.last_proprio());
+    source(0, x);
+    xn = x;
+    policy.action_normalizer().unnormalize(xn);
+    chunk = xn.cast<double>();
+    wbwam::data::decode_actions(policy.representation(), chunk, state);
+  }
+};
+
 // The chunk source on the inference thread, pinned to CPU 0 with --realtime.
 template <class Source>
 struct inference_thread_source {
@@ -120,6 +163,7 @@ struct options {
   std::vector<std::string> tasks;
   bool realtime = false;
   double spin_us = 100;
+  bool guidance = false;
 };
 
 // One executed chunk's success bookkeeping (writer thread).
@@ -162,6 +206,9 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
   std::atomic<bool> stop{false}, scheduler_fault{false};
   const std::size_t writer_cycles = std::size_t(total_seconds / 0.002);
   loop_timing writer_timing(writer_cycles + 16), control_timing(std::size_t(total_seconds * 50) + 16);
+  // The commanded motion's smoothness: the RMS (over the 29 joints) change of the command from one
+  // executed row to the next, at chunk boundaries and inside chunks.
+  sample_series boundary_jumps(std::size_t(total_seconds) + 16), row_steps(std::size_t(total_seconds * 20) + 16);
   const int last_cpu = std::max(1, int(std::thread::hardware_concurrency())) - 1;
   const realtime_request writer_rt{80, last_cpu, true}, control_rt{70, last_cpu, true};
   realtime_status writer_st, control_st;
@@ -186,7 +233,7 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
     if (opt.realtime) control_st = make_thread_realtime(control_rt);
     motion_chunk<double> motion;
     motion_window<double> window;
-    bool have_window = false;
+    bool have_window = false, row_started = false, chunk_started = false;
     long last_row_tick = -1;
     std::uint64_t chunk_id = 0;
     body_vector<double> last_command = q0;
@@ -203,6 +250,8 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
         if (r.what == tick_result::kind::row || r.what == tick_result::kind::stale) {
           if (r.new_chunk) chunk_to_motion(r.chunk->cast<double>(), last_command, motion);
           motion_window_of(motion, r.row, window);
+          row_started = have_window;  // not the first row ever (that one moves from the initial pose)
+          chunk_started = r.new_chunk;
           have_window = true;
           chunk_id = r.chunk_id;
         }
@@ -210,6 +259,11 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
       if (have_window) {
         joint_targets<double> target;
         tracker.update(window, s, target);
+        if (row_started) {
+          const double d = std::sqrt((target.q - last_command).squaredNorm() / double(g1::body_dof));
+          (chunk_started ? boundary_jumps : row_steps).record(d);
+          row_started = false;
+        }
         targets.push(target);
         commanded.push({chunk_id, target.q});
         last_command = target.q;
@@ -333,6 +387,9 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
                         {"success_rate", rate(successes, long(windows.size()))},
                         {"per_task", per_task},
                         {"per_chunk", per_chunk}}},
+      {"chunk_boundaries", {{"guidance", opt.guidance},
+                            {"jump_rms_rad", series(boundary_jumps.summary())},
+                            {"row_step_rms_rad", series(row_steps.summary())}}},
       {"writer_timing_s", {{"period_error", series(writer_timing.period_error.summary())},
                            {"execution", series(writer_timing.execution.summary())},
                            {"overruns", writer_timing.overruns}}},
@@ -386,14 +443,16 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
 
 const char* usage =
     "usage: g1_deploy_sim [--seconds S] [--out FILE.json] [--checkpoint PATH] [--task TEXT]... [--realtime] "
-    "[--spin-us U]\n"
+    "[--spin-us U] [--guidance]\n"
     "  --seconds S        simulated span per task (default 5, at most 600)\n"
     "  --checkpoint PATH  a trainer checkpoint (wbwam_train --out) as the policy; default: the exact field of a\n"
     "                     known reference motion\n"
     "  --task TEXT        an instruction (repeatable: the tasks run one after the other, S seconds each); the\n"
     "                     report gives the task success per task\n"
     "  --realtime         SCHED_FIFO and CPU pinning for the writer and control threads (reported if refused)\n"
-    "  --spin-us U        the writer's final spin before each deadline (default 100)\n";
+    "  --spin-us U        the writer's final spin before each deadline (default 100)\n"
+    "  --guidance         with --checkpoint: PiGDM guidance of each chunk's first rows toward the previous\n"
+    "                     chunk (1 frozen + 6 ramp rows, beta 5; docs/deploy.md)\n";
 
 }  // namespace
 
@@ -406,6 +465,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--checkpoint") && has_value) opt.checkpoint = argv[++i];
     else if (!std::strcmp(argv[i], "--task") && has_value) opt.tasks.emplace_back(argv[++i]);
     else if (!std::strcmp(argv[i], "--realtime")) opt.realtime = true;
+    else if (!std::strcmp(argv[i], "--guidance")) opt.guidance = true;
     else if (!std::strcmp(argv[i], "--spin-us") && has_value) opt.spin_us = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--help")) {
       std::fputs(usage, stdout);
@@ -436,9 +496,18 @@ int main(int argc, char** argv) {
       wbwam::train::policy<float> policy(opt.checkpoint);
       static_assert(StateChunkPredictor<wbwam::train::policy<float>>);
       const auto& info = policy.checkpoint();
-      return run(opt, policy, sim, q0,
-                 json{{"kind", "checkpoint"}, {"checkpoint", opt.checkpoint}, {"layout", info.layout}, {"training_step", info.step},
-                      {"denoise_steps", policy.options().denoise_steps}});
+      const json policy_info{{"kind", "checkpoint"},         {"checkpoint", opt.checkpoint},
+                             {"layout", info.layout},        {"training_step", info.step},
+                             {"denoise_steps", policy.options().denoise_steps}, {"guidance", opt.guidance}};
+      if (opt.guidance) {
+        guided_policy guided(policy, guidance_config{});
+        return run(opt, guided, sim, q0, policy_info);
+      }
+      return run(opt, policy, sim, q0, policy_info);
+    }
+    if (opt.guidance) {
+      std::fprintf(stderr, "g1_deploy_sim: --guidance needs --checkpoint (the reference field has no network)\n");
+      return 2;
     }
     reference_predictor reference;
     return run(opt, reference, sim, q0,

@@ -57,5 +57,13 @@ if(TARGET g1_deploy_sim AND TARGET wbwam_train)
                    --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_checkpoint.json)
   set_tests_properties(g1_deploy_sim_checkpoint PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
                        PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_checkpoint_guided
+           COMMAND g1_deploy_sim --seconds 2 --guidance
+                   --checkpoint ${PROJECT_BINARY_DIR}/tests/train/wbwam_train_smoke/checkpoint_00000002.safetensors
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_checkpoint_guided.json)
+  set_tests_properties(g1_deploy_sim_checkpoint_guided PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_guidance_needs_checkpoint COMMAND g1_deploy_sim --seconds 1 --guidance)
+  set_tests_properties(g1_deploy_sim_guidance_needs_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
 endif()
 wbwam_add_test(test_deploy_precise_clock SOURCES precise_clock_test.cpp)

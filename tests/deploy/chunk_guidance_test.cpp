@@ -160,6 +160,15 @@ TEST(ChunkGuidance, FirstChunkIsTheFreeSampleAndNoAllocation) {
   n = wbwam::test::allocations_during([&] { gd(2, c2); });  // a guided chunk
   EXPECT_EQ(n, 0);
   EXPECT_GT(gd.last_error(), 0.0);
+  // A validity mask (the 24 padding dims): they come out exactly 0, guided or not; 0.5 is refused.
+  chunk_buffer mask = chunk_buffer::Ones();
+  mask.rightCols(24).setZero();
+  gd.set_mask(mask);
+  gd(3, c2);
+  EXPECT_EQ(c2.rightCols(24).cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_GT(c2.leftCols(72).cwiseAbs().maxCoeff(), 0.0f);
+  mask(0, 0) = 0.5f;
+  EXPECT_THROW(gd.set_mask(mask), wbwam::error);
   EXPECT_THROW(guided_chunk_source(gaussian_trajectory_field{&mu}, guidance_config{20, 8, 5}), wbwam::error);
   EXPECT_THROW(guided_chunk_source(gaussian_trajectory_field{&mu}, guidance_config{20, 1, 6, -1.0}), wbwam::error);
 }

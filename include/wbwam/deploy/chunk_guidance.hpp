@@ -44,12 +44,13 @@ double pigdm_guidance_weight(double sigma, double beta_max);
 
 /// One guided Euler step's ingredients, for a test or another solver: given v = f(x, σ) just
 /// computed, the target y [32, 96] and the weights W, overwrites v with ṽ = v − λ(σ)·g and returns
-/// ‖e‖∞. `e`, `u` are scratch chunks. Calls f.vjp once.
+/// ‖e‖∞. `e`, `u` are scratch chunks. Calls f.vjp once. With `mask` (0/1), e ⊙= mask: masked dims
+/// (padding, a robot's missing hands) neither pull nor are pulled.
 template <class Field>
   requires DifferentiableVelocityField<Field, eigen_backend<float>>
 double pigdm_guide(Field& f, const chunk_buffer& x, double sigma, const chunk_buffer& y,
                    const std::array<double, chunk_horizon>& w, double beta_max, chunk_buffer& v, chunk_buffer& e,
-                   chunk_buffer& u);
+                   chunk_buffer& u, const chunk_buffer* mask = nullptr);
 
 /// A flow-matching chunk source with ΠGDM guidance of each chunk's first rows toward the previous
 /// output's unexecuted rows (the first chunk is sampled freely: equal to flow_chunk_source's).
@@ -64,6 +65,12 @@ class guided_chunk_source {
   guided_chunk_source(Field field, const guidance_config& config, Post post = [](chunk_buffer&) {},
                       std::size_t steps = 20, double shift = 5.0, std::uint64_t seed = 42);
   void operator()(std::uint64_t request_id, chunk_buffer& out);
+  /// A 0/1 validity mask of the chunk (as inference_inputs::action_mask): x ⊙= mask on entry and
+  /// after every step, and the guidance error is masked, so masked dims come out exactly 0. Throws
+  /// for a value other than 0 and 1. Default: every dim valid.
+  void set_mask(const chunk_buffer& mask);
+  /// Forget the previous chunk: the next one is sampled freely (e.g. after a re-arm).
+  void reset() { have_prev_ = false; }
   const std::array<double, chunk_horizon>& weights() const { return w_; }
   Field& field() { return field_; }
   /// ‖e‖∞ of the last call's last guided step (0 for the first chunk, which is not guided).
@@ -76,8 +83,8 @@ class guided_chunk_source {
   shifted_schedule schedule_;
   std::uint64_t seed_;
   std::array<double, chunk_horizon> w_;
-  chunk_buffer eps_, v_, prev_, target_, e_, u_;
-  bool have_prev_ = false;
+  chunk_buffer eps_, v_, prev_, target_, e_, u_, mask_;
+  bool have_prev_ = false, masked_ = false;
   double last_error_ = 0;
 };
 
