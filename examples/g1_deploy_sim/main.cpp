@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -102,6 +103,9 @@ struct guided_policy {
   Eigen::MatrixXd unguided;
   chunk_buffer x = chunk_buffer::Zero();
   wbwam::nn::matrix<float> xn;
+  // Self-check: the first chunk is not guided (no previous one), so it must reproduce the policy's
+  // own chunk (its cached action steps vs the joint forward here): the largest difference.
+  double first_chunk_max_diff = -1;
 
   guided_policy(wbwam::train::policy<float>& p, const guidance_config& c)
       : policy(p), field(p.net()), source(field_ref{&field}, c, [](chunk_buffer&) {}, p.options().denoise_steps,
@@ -123,6 +127,7 @@ struct guided_policy {
     policy.action_normalizer().unnormalize(xn);
     chunk = xn.cast<double>();
     wbwam::data::decode_actions(policy.representation(), chunk, state);
+    if (first_chunk_max_diff < 0) first_chunk_max_diff = (chunk - unguided).cwiseAbs().maxCoeff();
   }
 };
 
@@ -182,7 +187,8 @@ struct commanded_row {
 };
 
 template <class Predictor>
-int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vector<double>& q0, const json& policy_info) {
+int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vector<double>& q0, json policy_info,
+        const std::function<void(json&)>& add_policy_info = {}) {
   const std::size_t n_tasks = std::max<std::size_t>(opt.tasks.size(), 1);
   const double total_seconds = opt.seconds * double(n_tasks);
   const json load_start = load_average();
@@ -324,6 +330,7 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
   sched.stop();
 
   // The report.
+  if (add_policy_info) add_policy_info(policy_info);
   const scheduler_report sr = sched.report();
   const writer_events& ev = writer.events();
   json joints = json::object();
@@ -501,7 +508,8 @@ int main(int argc, char** argv) {
                              {"denoise_steps", policy.options().denoise_steps}, {"guidance", opt.guidance}};
       if (opt.guidance) {
         guided_policy guided(policy, guidance_config{});
-        return run(opt, guided, sim, q0, policy_info);
+        return run(opt, guided, sim, q0, policy_info,
+                   [&](json& j) { j["guidance_first_chunk_max_diff"] = guided.first_chunk_max_diff; });
       }
       return run(opt, policy, sim, q0, policy_info);
     }
