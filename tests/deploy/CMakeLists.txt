@@ -34,3 +34,36 @@ if(TARGET g1_deploy_sim)
   set_tests_properties(g1_deploy_sim_example PROPERTIES LABELS example)
 endif()
 wbwam_add_test(test_deploy_inpainting SOURCES chunk_inpainting_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_guidance SOURCES chunk_guidance_test.cpp LIBS wbwam_test_alloc_counter)
+# The MoT as a differentiable field for the guidance (a model TU: 1-3 min to compile).
+wbwam_add_test(test_deploy_mot_field SOURCES mot_action_field_test.cpp LIBS wbwam_test_alloc_counter)
+wbwam_add_test(test_deploy_predictor_source SOURCES predictor_source_test.cpp LIBS wbwam_test_alloc_counter)
+# Two tasks one after the other (--task twice, 2 s each): the report has per-task success entries.
+if(TARGET g1_deploy_sim)
+  add_test(NAME g1_deploy_sim_tasks
+           COMMAND g1_deploy_sim --seconds 2 --task "wave the right hand" --task "squat"
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_tasks.json)
+  set_tests_properties(g1_deploy_sim_tasks PROPERTIES LABELS example
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[1-9][0-9]*.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_bad_checkpoint
+           COMMAND g1_deploy_sim --seconds 1 --checkpoint ${CMAKE_CURRENT_BINARY_DIR}/no_such_checkpoint.safetensors)
+  set_tests_properties(g1_deploy_sim_bad_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
+endif()
+# The application on a checkpoint the trainer wrote (the wbwam_train_smoke fixture of tests/train).
+if(TARGET g1_deploy_sim AND TARGET wbwam_train)
+  add_test(NAME g1_deploy_sim_checkpoint
+           COMMAND g1_deploy_sim --seconds 2 --task "walk forward"
+                   --checkpoint ${PROJECT_BINARY_DIR}/tests/train/wbwam_train_smoke/checkpoint_00000002.safetensors
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_checkpoint.json)
+  set_tests_properties(g1_deploy_sim_checkpoint PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_checkpoint_guided
+           COMMAND g1_deploy_sim --seconds 2 --guidance
+                   --checkpoint ${PROJECT_BINARY_DIR}/tests/train/wbwam_train_smoke/checkpoint_00000002.safetensors
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_checkpoint_guided.json)
+  set_tests_properties(g1_deploy_sim_checkpoint_guided PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_guidance_needs_checkpoint COMMAND g1_deploy_sim --seconds 1 --guidance)
+  set_tests_properties(g1_deploy_sim_guidance_needs_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
+endif()
+wbwam_add_test(test_deploy_precise_clock SOURCES precise_clock_test.cpp)
