@@ -58,6 +58,19 @@ void expect_same(const episode& a, const episode& b) {
   EXPECT_EQ(a.video.height, b.video.height);
   EXPECT_EQ(a.video.width, b.video.width);
   EXPECT_EQ(a.video.pixels, b.video.pixels);
+  EXPECT_EQ(a.video.row_stride, b.video.row_stride);
+  EXPECT_EQ(a.video.camera, b.video.camera);
+}
+
+/// A camera pose per frame: positions f·(0.5, −0.25, 0.125) + (0, 0, 1.25), a yaw of f/4 rad
+/// (w = cos(f/8), z = sin(f/8)).
+void set_camera(video_frames& v) {
+  v.camera.clear();
+  for (index_t f = 0; f < v.frames; ++f) {
+    const float h = static_cast<float>(f) / 8.0f;
+    for (float c : {0.5f * float(f), -0.25f * float(f), 1.25f + 0.125f * float(f), std::cos(h), 0.0f, 0.0f, std::sin(h)})
+      v.camera.push_back(c);
+  }
 }
 
 std::vector<episode> four_episodes() {
@@ -68,6 +81,7 @@ std::vector<episode> four_episodes() {
   v.height = 3;
   v.width = 4;
   for (std::size_t i = 0; i < 2 * 3 * 4 * 3; ++i) v.pixels.push_back(static_cast<std::uint8_t>((7 * i) % 256));
+  set_camera(v);
   return eps;
 }
 
@@ -82,7 +96,7 @@ TEST(Crc32, StandardCheckValue) {
 TEST(EpisodeStore, RoundTripAcrossShards) {
   scratch_dir dir;
   const auto eps = four_episodes();
-  // a: 3·96·5 = 1440 bytes, b: 2400 + 72 video, c: 960, d: 3360. Shards close at >= 2000 bytes or
+  // a: 3·96·5 = 1440 bytes, b: 2400 + 72 video + 56 camera, c: 960, d: 3360. Shards close at >= 2000 bytes or
   // before an episode that would cross it: [a], [b], [c], [d].
   store_writer_options opt;
   opt.shard_bytes = 2000;
@@ -91,7 +105,7 @@ TEST(EpisodeStore, RoundTripAcrossShards) {
   ASSERT_EQ(r.size(), 4u);
   ASSERT_EQ(r.shards().size(), 4u);
   for (std::size_t i = 0; i < 4; ++i) expect_same(r.read(i), eps[i]);
-  // Bigger shards: a + b (3912 bytes; + c would cross 4400), then c + d (4320).
+  // Bigger shards: a + b (3968 bytes; + c would cross 4400), then c + d (4320).
   opt.shard_bytes = 4400;
   write_episode_store(dir / "t", eps, opt);
   episode_store_reader r2(dir / "t");
@@ -130,6 +144,9 @@ TEST(EpisodeStore, ShardIsSafetensorsWithTheDocumentedHeader) {
   EXPECT_EQ(h["e1.mask"]["dtype"], "U8");
   EXPECT_EQ(h["e1.video"]["shape"], nlohmann::json({2, 3, 4, 3}));
   EXPECT_FALSE(h.contains("e0.video"));
+  EXPECT_EQ(h["e1.camera"]["dtype"], "F32");
+  EXPECT_EQ(h["e1.camera"]["shape"], nlohmann::json({2, 7}));
+  EXPECT_EQ(h["e1.camera"]["data_offsets"][0], h["e1.video"]["data_offsets"][1]);  // right after the frames
   // e0.rows element [1, 2] = 1 + 2/128, read straight from the bytes.
   const std::uint64_t b = 8 + n + h["e0.rows"]["data_offsets"][0].get<std::uint64_t>();
   float v = 0;
@@ -362,7 +379,8 @@ TEST_F(CorruptStore, ShardContentIsValidated) {
         for (int q = 0; q < 2; ++q)
           j["episodes"][e][k][q] = j["episodes"][e][k][q].get<std::int64_t>() + shift;
     for (int q = 0; q < 2; ++q)
-      j["episodes"][1]["video"]["bytes"][q] = j["episodes"][1]["video"]["bytes"][q].get<std::int64_t>() + shift;
+      for (const char* k : {"bytes", "camera"})
+        j["episodes"][1]["video"][k][q] = j["episodes"][1]["video"][k][q].get<std::int64_t>() + shift;
     put_index(j);
     episode_store_reader r(store);
     expect_error([&] { r.read(0); }, {"shard-00000.safetensors", "unknown tensors"});
@@ -455,3 +473,91 @@ TEST(Importers, HandCsvErrors) {
 }
 
 }  // namespace
+
+namespace {
+
+/// An episode of 9 rows with 3 frames at one per 4 rows (rows 0, 4, 8), 2 × 2 pixels, a camera pose each.
+episode strided_video_episode(const std::string& name) {
+  auto e = tiny_episode(name, 9, 0, "video_body_hand", "touch the red ball with the left hand");
+  e.video.frames = 3;
+  e.video.height = 2;
+  e.video.width = 2;
+  e.video.row_stride = 4;
+  for (std::size_t i = 0; i < 3 * 2 * 2 * 3; ++i) e.video.pixels.push_back(static_cast<std::uint8_t>(11 * i + 5));
+  set_camera(e.video);
+  return e;
+}
+
+}  // namespace
+
+TEST(EpisodeStoreVideo, StridedFramesAndCameraPosesRoundTrip) {
+  scratch_dir dir;
+  const std::vector<episode> eps{strided_video_episode("v"), tiny_episode("n", 4)};
+  write_episode_store(dir / "s", eps);
+  const auto idx = nlohmann::json::parse(slurp(dir / "s/index.json"));
+  EXPECT_EQ(idx["episodes"][0]["video"]["row_stride"], 4);
+  const auto cam = idx["episodes"][0]["video"]["camera"];
+  EXPECT_EQ(cam[1].get<std::uint64_t>() - cam[0].get<std::uint64_t>(), 3u * 7u * 4u);
+  EXPECT_TRUE(idx["episodes"][1]["video"].is_null());
+  // The camera floats straight from the shard bytes: frame 2's z = 1.25 + 0.25 = 1.5.
+  const std::string bytes = slurp(dir / "s/shard-00000.safetensors");
+  float z = 0;
+  std::memcpy(&z, bytes.data() + cam[0].get<std::uint64_t>() + 4 * (2 * 7 + 2), 4);
+  EXPECT_EQ(z, 1.5f);
+  const auto back = read_episode_store(dir / "s");
+  ASSERT_EQ(back.size(), 2u);
+  expect_same(back[0], eps[0]);
+  expect_same(back[1], eps[1]);
+}
+
+TEST(EpisodeStoreVideo, FramesWithoutCameraPoseOrPastTheRowsAreRefused) {
+  scratch_dir dir;
+  episode_store_writer w(dir / "s");
+  auto e = strided_video_episode("v");
+  e.video.camera.clear();
+  expect_error([&] { w.add(e); }, {"'v'", "field 'video.camera'", "needs the camera pose"});
+  e = strided_video_episode("v");
+  e.video.camera.pop_back();
+  expect_error([&] { w.add(e); }, {"'v'", "field 'video.camera'", "expected 21 floats"});
+  e = strided_video_episode("v");
+  e.video.camera[3] = 2.0f;  // frame 0's quaternion (2, 0, 0, 0)
+  expect_error([&] { w.add(e); }, {"'v'", "field 'video.camera'", "frame 0", "unit quaternion"});
+  e = strided_video_episode("v");
+  e.video.camera[8] = std::numeric_limits<float>::infinity();
+  expect_error([&] { w.add(e); }, {"'v'", "field 'video.camera'", "[1, 1]"});
+  e = strided_video_episode("v");
+  e.video.row_stride = 3;
+  expect_error([&] { w.add(e); }, {"'v'", "field 'video.row_stride'", "got 3"});
+  e = strided_video_episode("v");
+  e.rows.conservativeResize(8, row_dim);  // frame 2 at row 8 is past the last row 7
+  e.mask.conservativeResize(8, row_dim);
+  expect_error([&] { w.add(e); }, {"'v'", "field 'video'", "reach row 8", "8 rows"});
+}
+
+TEST(EpisodeStoreVideo, IndexWithoutCameraOrWithBadStrideIsRefused) {
+  scratch_dir dir;
+  write_episode_store(dir / "s", std::vector<episode>{strided_video_episode("v")});
+  const auto orig = nlohmann::json::parse(slurp(dir / "s/index.json"));
+  auto j = orig;
+  j["episodes"][0]["video"].erase("camera");
+  dump(dir / "s/index.json", j.dump());
+  expect_error([&] { episode_store_reader r(dir / "s"); }, {"episodes[0] ('v')", "field 'video.camera'"});
+  j = orig;
+  j["episodes"][0]["video"]["row_stride"] = 5;
+  dump(dir / "s/index.json", j.dump());
+  expect_error([&] { episode_store_reader r(dir / "s"); }, {"('v')", "field 'video.row_stride'", "got 5"});
+  j = orig;
+  j["episodes"][0]["video"]["camera"][1] = j["episodes"][0]["video"]["camera"][1].get<std::uint64_t>() - 4;
+  dump(dir / "s/index.json", j.dump());
+  expect_error([&] { episode_store_reader r(dir / "s"); }, {"('v')", "field 'video.camera'", "expected 84 bytes"});
+  j = orig;
+  j["episodes"][0]["video"]["colour"] = 1;
+  dump(dir / "s/index.json", j.dump());
+  expect_error([&] { episode_store_reader r(dir / "s"); }, {"('v')", "unknown field 'colour'"});
+  // An index of the first version-1 stores (no row_stride) still means one frame per row.
+  j = orig;
+  j["episodes"][0]["video"].erase("row_stride");
+  dump(dir / "s/index.json", j.dump());
+  episode_store_reader r(dir / "s");
+  EXPECT_EQ(r.episodes()[0].video_row_stride, 1);
+}

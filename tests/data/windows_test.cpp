@@ -116,6 +116,34 @@ TEST(Windows, VideoIndices) {
   EXPECT_FALSE(full.pad[8]);
 }
 
+TEST(Windows, EpisodeVideoAtOneFramePerFourRows) {
+  auto e = tiny_episode("v", 41);  // rows 0 … 40; frames at rows 0, 4, …, 40 (11 frames)
+  e.video.frames = 11;
+  e.video.height = e.video.width = 1;
+  e.video.row_stride = 4;
+  e.video.pixels.assign(11 * 3, 0);
+  const auto v = episode_window_video(e, 8);  // rows 8, 12, …, 40 → frames 2 … 10, no padding
+  const std::array<index_t, 9> idx{2, 3, 4, 5, 6, 7, 8, 9, 10};
+  EXPECT_EQ(v.index, idx);
+  for (bool p : v.pad) EXPECT_FALSE(p);
+  const auto tail = episode_window_video(e, 24);  // rows 24 … 56 → frames 6 … 14, clamped to 10 from 11 on
+  const std::array<index_t, 9> idx2{6, 7, 8, 9, 10, 10, 10, 10, 10};
+  const std::array<bool, 9> pad2{false, false, false, false, false, true, true, true, true};
+  EXPECT_EQ(tail.index, idx2);
+  EXPECT_EQ(tail.pad, pad2);
+  // Stride 1 is window_video_indices.
+  e.video.row_stride = 1;
+  EXPECT_EQ(episode_window_video(e, 3).index, window_video_indices(3, 11).index);
+  EXPECT_EQ(episode_window_video(e, 3).pad, window_video_indices(3, 11).pad);
+  // Missing frames name the episode and the field.
+  e.video.row_stride = 4;
+  expect_error([&] { episode_window_video(e, 6); }, "episode 'v' field 'video': the window at row 6 has no frame");
+  e.video.frames = 2;
+  expect_error([&] { episode_window_video(e, 8); }, "needs frame 2, the episode has 2 frames (missing)");
+  const auto none = tiny_episode("n", 41);
+  expect_error([&] { episode_window_video(none, 0); }, "episode 'n' field 'video': the window at row 0 needs video");
+}
+
 TEST(Windows, BatchNormalizesThenZeroesMaskedEntries) {
   // q01 = 0, q99 = 2 on every dim: y = 2 (x − 0) / 2 − 1 = x − 1 (within the ±5 clamp for x ≤ 6).
   normalization_stats s;

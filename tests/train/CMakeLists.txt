@@ -7,6 +7,8 @@ endif()
 wbwam_add_test(train_log_test SOURCES log_test.cpp)
 if(TARGET wbwam::yaml AND TARGET wbwam::json)
   wbwam_add_test(train_trainer_test SOURCES trainer_test.cpp LIBS wbwam::yaml wbwam::json)
+  # The video latents of a window and the trainer's video path (train/video_latents.hpp).
+  wbwam_add_test(train_video_latents_test SOURCES video_latents_test.cpp LIBS wbwam::yaml wbwam::json)
 endif()
 # The command (examples/wbwam_train): a few steps on the shipped clips, a resume to the end, --help.
 if(TARGET wbwam_train)

@@ -23,13 +23,23 @@ namespace wbwam::data {
 /// The width of every episode row (g1_wuji_layout::dim = 96).
 inline constexpr index_t row_dim = static_cast<index_t>(g1_wuji_layout::dim);
 
-/// Video frames [frames, height, width, 3] of uint8 RGB, row-major (empty: no video). Frame i is
-/// the image at row i of the episode when frames == rows (the reference's LeRobot layout).
+/// Floats per frame of `video_frames::camera`: position (x, y, z) [m] and unit quaternion (w, x, y, z).
+inline constexpr index_t camera_pose_dim = 7;
+
+/// Video frames [frames, height, width, 3] of uint8 RGB, row-major (empty: no video). Frame f is
+/// the image at row f · row_stride of the episode: row_stride 1 is the reference's LeRobot layout
+/// (one frame per row), 4 is one frame per 4 action rows (`action_video_freq_ratio: 4`, what the
+/// renderer produces: docs/render.md §1). Every episode with frames carries the pose of the camera
+/// that took each frame (`camera`, [frames, 7]: X_world_camera-link as position and unit quaternion
+/// w, x, y, z; for the rendered head camera the `d435_link` pose of render::head_camera_pose).
 struct video_frames {
   index_t frames = 0, height = 0, width = 0;
+  index_t row_stride = 1;            ///< episode rows per frame: 1, 2 or 4 (a divisor of the window ratio 4)
   std::vector<std::uint8_t> pixels;  ///< frames · height · width · 3 bytes
+  std::vector<float> camera;         ///< frames · 7 floats, row-major [frames, 7]
   bool empty() const { return frames == 0; }
   std::size_t bytes() const { return static_cast<std::size_t>(frames * height * width * 3); }
+  std::size_t camera_bytes() const { return static_cast<std::size_t>(frames * camera_pose_dim) * sizeof(float); }
 };
 
 struct episode {
@@ -49,7 +59,9 @@ struct episode {
 
 /// Throws a wbwam::error naming `where` and the field unless: name, source and text are non-empty;
 /// fps is finite and > 0; rows is [N, 96] with N ≥ 2 and finite; mask is [N, 96] with entries 0 or 1
-/// and 0 on the layout padding; video is empty or has positive sizes and frames·height·width·3 bytes.
+/// and 0 on the layout padding; video is empty or has positive sizes and frames·height·width·3 bytes,
+/// a row_stride of 1, 2 or 4 with no frame past the last row ((frames − 1)·row_stride ≤ N − 1) and a
+/// camera pose per frame (frames · 7 finite floats, quaternion norm within 1e-3 of 1).
 inline void validate(const episode& e, std::string_view where);
 
 }  // namespace wbwam::data

@@ -4,7 +4,8 @@
 //   index.json              {"format": "wbwam.episode_store", "version": 1, "layout": "g1_wuji",
 //                            "row_dim": 96, "shards": [...], "episodes": [...]}
 //   shard-00000.safetensors tensors e<j>.rows F32 [N, 96], e<j>.mask U8 [N, 96], e<j>.video U8
-//                           [F, H, W, 3] (only when the episode has video), j = slot in the shard;
+//                           [F, H, W, 3] and e<j>.camera F32 [F, 7] (only when the episode has
+//                           video), j = slot in the shard;
 //                           __metadata__ {"format": "wbwam.episode_shard", "version": "1",
 //                           "episodes": JSON array of the slot names}.
 // The writer writes every shard and the index to `<file>.tmp` and renames it, so a reader never sees
@@ -45,7 +46,9 @@ struct stored_episode {
   index_t frames = 0;
   std::size_t shard = 0, slot = 0;
   index_t video_frames = 0, video_height = 0, video_width = 0;  ///< all 0 without video
+  index_t video_row_stride = 1;                                 ///< episode rows per frame
   std::uint64_t rows_begin = 0, rows_end = 0, mask_begin = 0, mask_end = 0, video_begin = 0, video_end = 0;
+  std::uint64_t camera_begin = 0, camera_end = 0;  ///< the `e<j>.camera` F32 [F, 7] tensor (with video)
   bool has_video() const { return video_frames > 0; }
 };
 

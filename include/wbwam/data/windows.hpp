@@ -64,6 +64,13 @@ struct window_video {
 };
 inline window_video window_video_indices(index_t k, index_t frames);
 
+/// The 9 frames of the window at k of `e`, as indices into e.video (one frame per
+/// s = e.video.row_stride rows): the frame of row k + 4j is (k + 4j)/s, clamped to the last frame
+/// and flagged as padding beyond it (as window_video_indices, which this equals for s = 1). Throws a
+/// wbwam::error naming the episode and the field when the window's frames are missing: no video,
+/// k not a frame row (k mod s ≠ 0), or k's frame past the episode's frames.
+inline window_video episode_window_video(const episode& e, index_t k);
+
 /// A batch of B windows, row-major: sample b is rows [32 b, 32 b + 32) of action / mask and row b of
 /// proprio / proprio_mask (contiguous, so `action.middleRows(32 * b, 32)` binds to an
 /// Eigen::Ref<const row-major matrix> without a copy).

@@ -36,6 +36,7 @@
 #include "wbwam/train/config.hpp"
 #include "wbwam/train/detail/trainer_policies.hpp"
 #include "wbwam/train/log.hpp"
+#include "wbwam/train/video_latents.hpp"
 
 namespace wbwam::train {
 
@@ -47,6 +48,10 @@ struct trainer_options {
   std::FILE* progress = stdout;
   /// Window stride over the episodes (1: every start, as the reference).
   index_t window_stride = 1;
+  /// The frozen latent encoder of the episodes' frames (train/video_latents.hpp). Set: every window
+  /// of an episode with frames carries its 3-frame latent grid (has_video = true); window_stride
+  /// must then be a multiple of every such episode's video.row_stride. Unset: no sample has video.
+  std::optional<model::patch_encoder_config> video_encoder;
 };
 
 /// What one step gave.
@@ -112,6 +117,7 @@ class trainer {
           trainer_options options);
   void rebuild_normalizers();
   model::training_result forward_backward(long at, bool advance_sampler);
+  bool encode_sample_video(std::size_t i);  // video latents of draw i into video_latents_[i]
   void finish_stage();
 
   stage_config config_;
@@ -140,6 +146,10 @@ class trainer {
   std::vector<model::training_sample<Scalar>> samples_;
   std::vector<nn::cref<Scalar>> targets_;
   nn::matrix<Scalar> no_video_;
+  std::optional<model::patch_latent_encoder<Scalar>> video_enc_;  // options.video_encoder
+  model::video_grid video_grid_;
+  std::vector<nn::matrix<Scalar>> video_latents_;  // per draw of the step
+  nn::matrix<Scalar> video_pixels_;
   model::training_workspace<Scalar> ws_;
   std::optional<csv_logger> csv_;
   std::optional<throughput_meter> meter_;

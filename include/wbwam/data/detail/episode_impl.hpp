@@ -37,6 +37,27 @@ inline void validate(const episode& e, std::string_view where) {
                 v.width, "]");
     WBWAM_CHECK(v.pixels.size() == v.bytes(), where, ": episode '", e.name, "' field 'video': expected ", v.bytes(),
                 " bytes for [", v.frames, ", ", v.height, ", ", v.width, ", 3], got ", v.pixels.size());
+    WBWAM_CHECK(v.row_stride == 1 || v.row_stride == 2 || v.row_stride == 4, where, ": episode '", e.name,
+                "' field 'video.row_stride': expected 1, 2 or 4 rows per frame (a divisor of the window's ratio 4), "
+                "got ", v.row_stride);
+    WBWAM_CHECK((v.frames - 1) * v.row_stride <= e.rows.rows() - 1, where, ": episode '", e.name,
+                "' field 'video': ", v.frames, " frames at one per ", v.row_stride, " rows reach row ",
+                (v.frames - 1) * v.row_stride, " but the episode has ", e.rows.rows(), " rows");
+    WBWAM_CHECK(!v.camera.empty(), where, ": episode '", e.name,
+                "' field 'video.camera': an episode with video frames needs the camera pose of every frame ([",
+                v.frames, ", ", camera_pose_dim, "]), got none");
+    WBWAM_CHECK(v.camera.size() == static_cast<std::size_t>(v.frames * camera_pose_dim), where, ": episode '",
+                e.name, "' field 'video.camera': expected ", v.frames * camera_pose_dim, " floats ([", v.frames, ", ",
+                camera_pose_dim, "]), got ", v.camera.size());
+    for (index_t f = 0; f < v.frames; ++f) {
+      const float* c = v.camera.data() + f * camera_pose_dim;
+      for (index_t d = 0; d < camera_pose_dim; ++d)
+        WBWAM_CHECK(std::isfinite(c[d]), where, ": episode '", e.name, "' field 'video.camera': element [", f, ", ",
+                    d, "] is ", c[d], " (expected finite values)");
+      const double n = std::sqrt(double(c[3]) * c[3] + double(c[4]) * c[4] + double(c[5]) * c[5] + double(c[6]) * c[6]);
+      WBWAM_CHECK(std::abs(n - 1.0) <= 1e-3, where, ": episode '", e.name, "' field 'video.camera': frame ", f,
+                  " quaternion norm ", n, " (expected a unit quaternion w, x, y, z)");
+    }
   }
 }
 

@@ -43,7 +43,7 @@ inline std::string join(const std::string& dir, const std::string& file) {
 
 inline std::uint64_t episode_bytes(const episode& e) {
   const auto n = static_cast<std::uint64_t>(e.frames());
-  return n * row_dim * 4 + n * row_dim + e.video.bytes();
+  return n * row_dim * 4 + n * row_dim + e.video.bytes() + (e.video.empty() ? 0 : e.video.camera_bytes());
 }
 
 /// A file written through `path + ".tmp"` and renamed into place; `body(out, crc)` writes the bytes.
@@ -217,6 +217,13 @@ inline void episode_store_writer::flush_shard() {
       se.video_begin = off;
       off += v.bytes();
       se.video_end = off;
+      se.video_row_stride = v.row_stride;
+      header[key + ".camera"] = {{"dtype", "F32"},
+                                 {"shape", {v.frames, camera_pose_dim}},
+                                 {"data_offsets", {off, off + v.camera_bytes()}}};
+      se.camera_begin = off;
+      off += v.camera_bytes();
+      se.camera_end = off;
     }
     entries.push_back(std::move(se));
   }
@@ -231,6 +238,8 @@ inline void episode_store_writer::flush_shard() {
     if (se.has_video()) {
       se.video_begin += data_begin;
       se.video_end += data_begin;
+      se.camera_begin += data_begin;
+      se.camera_end += data_begin;
     }
   }
   std::uint32_t crc = 0;
@@ -242,7 +251,10 @@ inline void episode_store_writer::flush_shard() {
     for (const auto& e : pending_) {
       detail::put(out, crc, e.rows.data(), static_cast<std::size_t>(e.rows.size()) * 4);
       detail::put(out, crc, e.mask.data(), static_cast<std::size_t>(e.mask.size()));
-      if (!e.video.empty()) detail::put(out, crc, e.video.pixels.data(), e.video.pixels.size());
+      if (!e.video.empty()) {
+        detail::put(out, crc, e.video.pixels.data(), e.video.pixels.size());
+        detail::put(out, crc, e.video.camera.data(), e.video.camera_bytes());
+      }
     }
   });
   shards_.push_back({file, data_begin + off, crc, pending_.size()});
@@ -266,7 +278,10 @@ inline void episode_store_writer::finish() {
   for (const auto& e : index_) {
     nlohmann::ordered_json v = nullptr;
     if (e.has_video())
-      v = {{"shape", {e.video_frames, e.video_height, e.video_width}}, {"bytes", {e.video_begin, e.video_end}}};
+      v = {{"shape", {e.video_frames, e.video_height, e.video_width}},
+           {"bytes", {e.video_begin, e.video_end}},
+           {"row_stride", e.video_row_stride},
+           {"camera", {e.camera_begin, e.camera_end}}};
     j["episodes"].push_back({{"name", e.name},
                              {"source", e.source},
                              {"text", e.text},
@@ -367,7 +382,18 @@ inline episode_store_reader::episode_store_reader(std::string dir) : dir_(std::m
                 n, ", ", row_dim, "]), got ", e.mask_end - e.mask_begin);
     const auto& v = x["video"];
     if (!v.is_null()) {
-      detail::check_keys(v, {"shape", "bytes"}, we + " field 'video'");
+      // "row_stride" and "camera" were added after version 1's first stores: an index without
+      // "row_stride" means one frame per row; one without "camera" is refused (frames need poses).
+      for (const auto& [k, val] : v.items()) {
+        (void)val;
+        WBWAM_CHECK(k == "shape" || k == "bytes" || k == "row_stride" || k == "camera", we, " ('", e.name,
+                    "') field 'video': unknown field '", k, "' (expected shape, bytes, row_stride, camera)");
+      }
+      (void)detail::field(v, "shape", we + " field 'video'");
+      (void)detail::field(v, "bytes", we + " field 'video'");
+      WBWAM_CHECK(v.contains("camera"), we, " ('", e.name,
+                  "') field 'video.camera': an episode with video frames needs a camera pose per frame; the index "
+                  "has none");
       const auto& sh = v["shape"];
       WBWAM_CHECK(sh.is_array() && sh.size() == 3, we, " field 'video.shape': expected [frames, height, width], got ",
                   sh.dump());
@@ -381,9 +407,21 @@ inline episode_store_reader::episode_store_reader(std::string dir) : dir_(std::m
       const auto vb = static_cast<std::uint64_t>(e.video_frames * e.video_height * e.video_width * 3);
       WBWAM_CHECK(e.video_end - e.video_begin == vb, we, " field 'video.bytes': expected ", vb, " bytes, got ",
                   e.video_end - e.video_begin);
+      if (v.contains("row_stride")) {
+        const std::uint64_t rs = detail::json_u64(v["row_stride"], we + " field 'video.row_stride'");
+        WBWAM_CHECK(rs == 1 || rs == 2 || rs == 4, we, " ('", e.name,
+                    "') field 'video.row_stride': expected 1, 2 or 4, got ", rs);
+        e.video_row_stride = static_cast<index_t>(rs);
+      }
+      detail::json_range(v["camera"], we + " field 'video.camera'", e.camera_begin, e.camera_end);
+      const auto cb = static_cast<std::uint64_t>(e.video_frames * camera_pose_dim) * 4;
+      WBWAM_CHECK(e.camera_end - e.camera_begin == cb, we, " ('", e.name, "') field 'video.camera': expected ", cb,
+                  " bytes (F32 [", e.video_frames, ", ", camera_pose_dim, "]), got ", e.camera_end - e.camera_begin);
     }
     const std::uint64_t file_bytes = shards_[e.shard].bytes;
-    WBWAM_CHECK(e.rows_end <= file_bytes && e.mask_end <= file_bytes && e.video_end <= file_bytes, we,
+    WBWAM_CHECK(e.rows_end <= file_bytes && e.mask_end <= file_bytes && e.video_end <= file_bytes &&
+                    e.camera_end <= file_bytes,
+                we,
                 ": byte ranges end past the shard's ", file_bytes, " bytes");
     episodes_.push_back(std::move(e));
   }
@@ -466,10 +504,13 @@ inline void episode_store_reader::open_shard(std::size_t s) {
       const auto f = static_cast<std::uint64_t>(e.frames);
       expect(key + ".rows", "F32", {f, std::uint64_t(row_dim)}, e.rows_begin, e.rows_end);
       expect(key + ".mask", "U8", {f, std::uint64_t(row_dim)}, e.mask_begin, e.mask_end);
-      if (e.has_video())
+      if (e.has_video()) {
         expect(key + ".video", "U8",
                {std::uint64_t(e.video_frames), std::uint64_t(e.video_height), std::uint64_t(e.video_width), 3},
                e.video_begin, e.video_end);
+        expect(key + ".camera", "F32", {std::uint64_t(e.video_frames), std::uint64_t(camera_pose_dim)},
+               e.camera_begin, e.camera_end);
+      }
       names.push_back(e.name);
     }
     for (const auto& [k, v] : h.items()) {
@@ -516,10 +557,15 @@ inline void episode_store_reader::read(std::size_t i, episode& out) {
   out.video.frames = e.video_frames;
   out.video.height = e.video_height;
   out.video.width = e.video_width;
+  out.video.row_stride = e.video_row_stride;
   out.video.pixels.resize(static_cast<std::size_t>(e.video_end - e.video_begin));
-  if (e.has_video())
+  out.video.camera.resize(static_cast<std::size_t>((e.camera_end - e.camera_begin) / 4));
+  if (e.has_video()) {
     detail::read_exact(in_, e.video_begin, out.video.pixels.data(), e.video_end - e.video_begin, path,
                        "'" + e.name + "' video");
+    detail::read_exact(in_, e.camera_begin, out.video.camera.data(), e.camera_end - e.camera_begin, path,
+                       "'" + e.name + "' video.camera");
+  }
   validate(out, "episode store: shard '" + path + "'");
 }
 

@@ -78,6 +78,25 @@ inline window_video window_video_indices(index_t k, index_t frames) {
   return v;
 }
 
+inline window_video episode_window_video(const episode& e, index_t k) {
+  const auto& v = e.video;
+  WBWAM_CHECK(!v.empty(), "episode '", e.name, "' field 'video': the window at row ", k,
+              " needs video frames, the episode has none");
+  const index_t s = v.row_stride;
+  WBWAM_CHECK(s >= 1 && video_frame_ratio % s == 0, "episode '", e.name, "' field 'video.row_stride': expected 1, 2 or 4, got ", s);
+  WBWAM_CHECK(k >= 0 && k % s == 0, "episode '", e.name, "' field 'video': the window at row ", k,
+              " has no frame (one frame per ", s, " rows: windows start at multiples of ", s, ")");
+  WBWAM_CHECK(k / s < v.frames, "episode '", e.name, "' field 'video': the window at row ", k, " needs frame ", k / s,
+              ", the episode has ", v.frames, " frames (missing)");
+  window_video w;
+  for (index_t j = 0; j < window_video_frames; ++j) {
+    const index_t u = (k + video_frame_ratio * j) / s;
+    w.pad[static_cast<std::size_t>(j)] = u >= v.frames;
+    w.index[static_cast<std::size_t>(j)] = std::min(u, v.frames - 1);
+  }
+  return w;
+}
+
 template <class Scalar>
 void assemble_batch(std::span<const episode> episodes, std::span<const window_ref> refs, const normalizer* action_norm,
                     const normalizer* state_norm, window_batch<Scalar>& out) {

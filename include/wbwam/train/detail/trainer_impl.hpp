@@ -81,6 +81,16 @@ inline fk_loss_parameters trainer_fk_parameters(const fk_loss_config& f) {
   return p;
 }
 
+/// With a video encoder, every episode with frames must have its frames on the window starts.
+inline void check_video_windows(std::span<const data::episode> episodes, const trainer_options& o) {
+  if (!o.video_encoder) return;
+  for (const auto& e : episodes)
+    WBWAM_CHECK(e.video.empty() || o.window_stride % e.video.row_stride == 0, "trainer: episode '", e.name,
+                "' field 'video.row_stride': one frame per ", e.video.row_stride, " rows, but window_stride ",
+                o.window_stride, " starts windows on rows without a frame (use a multiple of ", e.video.row_stride,
+                ")");
+}
+
 inline trainer_options with_tokenizer(trainer_options o, model::hashing_tokenizer t) {
   o.tokenizer = t;
   return o;
@@ -111,6 +121,12 @@ trainer<Scalar>::trainer(stage_config config, model::mot_config model, std::vect
   std::filesystem::create_directories(out_dir_, ec);
   WBWAM_CHECK(std::filesystem::is_directory(out_dir_), "trainer: cannot create the output folder '", out_dir_,
               "'", ec ? ": " + ec.message() : std::string());
+  detail::check_video_windows(episodes_, options_);
+  if (options_.video_encoder) {
+    video_enc_.emplace(*options_.video_encoder);
+    check_video_encoder(*video_enc_, model, "trainer: options.video_encoder");
+    video_grid_ = window_latent_grid(*video_enc_);
+  }
   pcg32 g_init(config_.seed, 1);
   net_.init_default(g_init);
   text_enc_.init_default(g_init, options_.text_std);
@@ -155,9 +171,12 @@ model::training_result trainer<Scalar>::forward_backward(long at, bool advance_s
   for (std::size_t i = 0; i < b; ++i) refs_[i] = windows_[draws_[i]];
   data::assemble_batch<Scalar>(episodes_, refs_, &action_norm_, &state_norm_, batch_);
   samples_.clear();
+  video_latents_.resize(b);
   for (std::size_t i = 0; i < b; ++i) {
     const auto bi = static_cast<index_t>(i);
-    samples_.push_back({no_video_, {}, false, batch_.sample_action(bi), batch_.sample_mask(bi),
+    const bool v = encode_sample_video(i);
+    samples_.push_back({v ? nn::cref<Scalar>(video_latents_[i]) : nn::cref<Scalar>(no_video_),
+                        v ? video_grid_ : model::video_grid{}, v, batch_.sample_action(bi), batch_.sample_mask(bi),
                         text_[refs_[i].episode], batch_.sample_proprio(bi)});
   }
   // Every draw of step s is a pure function of (seed, s): the sampler's by construction, the flow
@@ -174,6 +193,17 @@ model::training_result trainer<Scalar>::forward_backward(long at, bool advance_s
     return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_, *fk_);
   }
   return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_);
+}
+
+template <class Scalar>
+bool trainer<Scalar>::encode_sample_video(std::size_t i) {
+  const data::episode& e = episodes_[refs_[i].episode];
+  if (!video_enc_ || e.video.empty()) return false;
+  auto& lat = video_latents_[i];
+  if (lat.rows() != video_grid_.tokens() || lat.cols() != video_enc_->latent_channels())
+    lat.resize(video_grid_.tokens(), video_enc_->latent_channels());
+  encode_window_video(*video_enc_, e, refs_[i].k, video_pixels_, lat);
+  return true;
 }
 
 template <class Scalar>
