@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -59,12 +60,31 @@ struct policy_metrics {
   std::vector<double> step_link_error_mm;   ///< [executed_steps]: the mean link error at each executed step
 };
 
+/// One inference mode on the vision reach tasks (docs/vision.md "Evaluation"): the distance of the
+/// touching hand's frame to the ball centre at the end of the chunk (its last row), over held-out
+/// ball placements, and the success rate at `threshold_mm`.
+struct reach_metrics {
+  std::string mode;                 ///< "first_frame", "no_video", "idm", or a baseline's name
+  std::string task;                 ///< what was evaluated (free text)
+  index_t windows = 0;              ///< held-out windows (one per placement)
+  double threshold_mm = 50.0;       ///< success: distance <= threshold
+  double mean_distance_mm = 0, median_distance_mm = 0, max_distance_mm = 0;
+  double success_rate = 0;          ///< successes / windows
+  index_t successes = 0;
+};
+
+/// Summarises hand-to-ball distances [m] as reach_metrics. Throws wbwam::error for no distance, a
+/// non-finite or negative one, or a non-positive threshold.
+inline reach_metrics summarize_reach(std::string mode, std::string task, std::span<const double> distances_m,
+                                     double threshold_mm = 50.0);
+
 /// The evaluation table (`evaluation.json`, docs/eval.md).
 struct evaluation_table {
   evaluation_options options;
   std::string fk_model;   ///< name of the kinematic model the link errors were computed on
   std::string split;      ///< what was held out (free text, e.g. "held-out demonstrations (seeds 1000+)")
   std::vector<policy_metrics> entries;
+  std::vector<reach_metrics> reach;  ///< vision reach tasks per inference mode (optional "reach" key)
 
   /// The entry called `name`; throws wbwam::error listing the names when there is none.
   const policy_metrics& at(std::string_view name) const;

@@ -106,6 +106,10 @@ class trainer {
   const nn::parameter_registry<Scalar>& parameters() const { return reg_; }
   const normalization_stats& action_stats() const { return stats_.action; }
   const normalization_stats& state_stats() const { return stats_.state; }
+  /// The frozen text embedding of episode e's instruction ([max_tokens, text_dim]), for inference.
+  const nn::matrix<Scalar>& text_embedding(std::size_t e) const { return text_.at(e); }
+  /// The frozen latent encoder of options.video_encoder (nullptr without one).
+  const model::patch_latent_encoder<Scalar>* video_encoder() const { return video_enc_ ? &*video_enc_ : nullptr; }
   const std::string& out_dir() const { return out_dir_; }
   /// The path of the checkpoint written at `step`.
   std::string checkpoint_path(long step) const;

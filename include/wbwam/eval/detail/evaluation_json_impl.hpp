@@ -72,6 +72,59 @@ inline void finite(double x, std::string_view entry, std::string_view key) {
 }
 }  // namespace detail
 
+namespace detail {
+
+inline json reach_to_json(const std::vector<reach_metrics>& reach) {
+  json out = json::array();
+  for (const reach_metrics& r : reach) {
+    for (auto [key, x] : {std::pair<const char*, double>{"threshold_mm", r.threshold_mm},
+                          {"mean_distance_mm", r.mean_distance_mm},
+                          {"median_distance_mm", r.median_distance_mm},
+                          {"max_distance_mm", r.max_distance_mm},
+                          {"success_rate", r.success_rate}})
+      finite(x, r.mode, key);
+    out.push_back({{"mode", r.mode},
+                   {"task", r.task},
+                   {"windows", r.windows},
+                   {"threshold_mm", r.threshold_mm},
+                   {"mean_distance_mm", r.mean_distance_mm},
+                   {"median_distance_mm", r.median_distance_mm},
+                   {"max_distance_mm", r.max_distance_mm},
+                   {"success_rate", r.success_rate},
+                   {"successes", r.successes}});
+  }
+  return out;
+}
+
+inline std::vector<reach_metrics> reach_from_json(const json& j) {
+  WBWAM_CHECK(j.is_array(), "evaluation json: reach: expected an array, got ", j.type_name());
+  std::vector<reach_metrics> out;
+  constexpr double big = 1e300;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string where = concat("reach[", i, "]");
+    const json& e = j[i];
+    check_keys(e, where,
+               {"mode", "task", "windows", "threshold_mm", "mean_distance_mm", "median_distance_mm", "max_distance_mm",
+                "success_rate", "successes"});
+    reach_metrics r;
+    r.mode = text(e, where, "mode");
+    r.task = text(e, where, "task");
+    r.windows = index_t(integer(e, where, "windows", 1));
+    r.threshold_mm = number(e, where, "threshold_mm", 1e-300, big);
+    r.mean_distance_mm = number(e, where, "mean_distance_mm", 0, big);
+    r.median_distance_mm = number(e, where, "median_distance_mm", 0, big);
+    r.max_distance_mm = number(e, where, "max_distance_mm", 0, big);
+    r.success_rate = number(e, where, "success_rate", 0, 1);
+    r.successes = index_t(integer(e, where, "successes", 0));
+    WBWAM_CHECK(r.successes <= r.windows, "evaluation json: ", where, ".successes (", r.successes,
+                ") exceeds windows (", r.windows, ")");
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace detail
+
 inline std::string evaluation_to_json(const evaluation_table& table, int indent) {
   using detail::json;
   json protocol = {{"horizon", table.options.horizon},
@@ -113,8 +166,9 @@ inline std::string evaluation_to_json(const evaluation_table& table, int indent)
                        {"step_joint_rmse_rad", e.step_joint_rmse_rad},
                        {"step_fk_link_error_mm", e.step_link_error_mm}});
   }
-  const json root = {{"format", "wbwam.evaluation"}, {"version", 1},          {"split", table.split},
-                     {"fk_model", table.fk_model},   {"protocol", protocol}, {"entries", entries}};
+  json root = {{"format", "wbwam.evaluation"}, {"version", 1},          {"split", table.split},
+               {"fk_model", table.fk_model},   {"protocol", protocol}, {"entries", entries}};
+  if (!table.reach.empty()) root["reach"] = detail::reach_to_json(table.reach);  // optional, additive
   return root.dump(indent);
 }
 
@@ -126,12 +180,16 @@ inline evaluation_table evaluation_from_json(std::string_view text) {
   } catch (const json::exception& e) {
     detail::raise(detail::concat("evaluation json: malformed JSON: ", e.what()));
   }
+  evaluation_table t;
+  if (root.is_object() && root.contains("reach")) {  // the optional vision section
+    t.reach = detail::reach_from_json(root.at("reach"));
+    root.erase("reach");
+  }
   detail::check_keys(root, "top level", {"format", "version", "split", "fk_model", "protocol", "entries"});
   WBWAM_CHECK(detail::text(root, "top level", "format") == "wbwam.evaluation",
               "evaluation json: expected format 'wbwam.evaluation', got '", root.at("format").get<std::string>(), "'");
   const long long version = detail::integer(root, "top level", "version", 1);
   WBWAM_CHECK(version == 1, "evaluation json: expected version 1, got ", version);
-  evaluation_table t;
   t.split = detail::text(root, "top level", "split");
   t.fk_model = detail::text(root, "top level", "fk_model");
   const json& p = root.at("protocol");

@@ -181,4 +181,32 @@ inline std::string format_step_table(const evaluation_table& table, int bins) {
   return out;
 }
 
+inline reach_metrics summarize_reach(std::string mode, std::string task, std::span<const double> distances_m,
+                                     double threshold_mm) {
+  WBWAM_CHECK(!distances_m.empty(), "summarize_reach '", mode, "': expected at least one distance, got none");
+  WBWAM_CHECK(std::isfinite(threshold_mm) && threshold_mm > 0, "summarize_reach '", mode,
+              "': expected a finite threshold > 0 mm, got ", threshold_mm);
+  reach_metrics m;
+  m.mode = std::move(mode);
+  m.task = std::move(task);
+  m.windows = static_cast<index_t>(distances_m.size());
+  m.threshold_mm = threshold_mm;
+  std::vector<double> mm(distances_m.size());
+  double sum = 0;
+  for (std::size_t i = 0; i < distances_m.size(); ++i) {
+    WBWAM_CHECK(std::isfinite(distances_m[i]) && distances_m[i] >= 0, "summarize_reach '", m.mode, "': distance ", i,
+                " is ", distances_m[i], " (expected finite, >= 0)");
+    mm[i] = 1000.0 * distances_m[i];
+    sum += mm[i];
+    m.successes += mm[i] <= threshold_mm ? 1 : 0;
+  }
+  std::sort(mm.begin(), mm.end());
+  const std::size_t n = mm.size();
+  m.mean_distance_mm = sum / double(n);
+  m.median_distance_mm = n % 2 == 1 ? mm[n / 2] : 0.5 * (mm[n / 2 - 1] + mm[n / 2]);
+  m.max_distance_mm = mm.back();
+  m.success_rate = double(m.successes) / double(n);
+  return m;
+}
+
 }  // namespace wbwam::eval

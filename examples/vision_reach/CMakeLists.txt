@@ -1,0 +1,8 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# vision_reach: train on the rendered reach tasks (Stage I mixture) and evaluate first_frame / no_video / idm.
+if(TARGET wbwam::yaml AND TARGET wbwam::json)
+  add_executable(vision_reach main.cpp)
+  target_link_libraries(vision_reach PRIVATE wbwam::wbwam wbwam::yaml wbwam::json)
+  wbwam_target_defaults(vision_reach)
+  wbwam_sources_use_data(main.cpp)
+endif()
