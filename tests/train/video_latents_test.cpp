@@ -191,3 +191,42 @@ TEST(TrainerVideo, RefusesWindowsWithoutFramesAndAMismatchedEncoder) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(TrainerVideo, StageOneMixtureWithItsThreeRealSources) {
+  // The Stage I preset's 3 : 1 : 1 over video + body + hand, video + hand (body and root masked) and
+  // text + body: every source has data, the two video sources carry frames.
+  std::vector<data::episode> eps{video_episode("vbh", 45, 4, 3), video_episode("vh", 45, 4, 4, 16, "video_hand")};
+  eps[1].mask.leftCols(32).setZero();  // body and root masked
+  auto tb = video_episode("tb", 45, 4, 5, 16, "text_body");
+  tb.video = {};
+  tb.mask.middleCols(32, 40).setZero();
+  eps.push_back(tb);
+  train::stage_config c = train::reference_stage_config(train::stage_kind::pretrain);
+  ASSERT_EQ(c.sources.size(), 3u);
+  EXPECT_EQ(c.sources.at("video_body_hand"), 3.0);
+  EXPECT_EQ(c.sources.at("video_hand"), 1.0);
+  EXPECT_EQ(c.sources.at("text_body"), 1.0);
+  c.steps = 2;
+  c.batch_size = 8;
+  c.checkpoint_interval = 0;
+  c.log_interval = 1000;
+  c.fk_loss.enabled = false;
+  train::trainer_options o;
+  o.progress = nullptr;
+  o.window_stride = 4;
+  o.video_encoder = encoder_config();
+  train::trainer<float> t(c, video_model(), eps, fresh_dir("stage1"), o);
+  for (int i = 0; i < 2; ++i) {
+    const auto r = t.step();
+    EXPECT_GT(r.video, 0.0);
+    EXPECT_TRUE(std::isfinite(r.action));
+  }
+  // Without the video_hand data the preset's source is empty: refused, naming it.
+  eps.erase(eps.begin() + 1);
+  const std::string m = error_of([&] { train::trainer<float> t2(c, video_model(), eps, fresh_dir("stage1b"), o); });
+  EXPECT_NE(m.find("video_hand"), std::string::npos) << m;
+}
+
+}  // namespace

@@ -11,7 +11,8 @@
 //     (`schedule`; flow-matching.md §b.10)
 // with the progress line and the CSV log of train/log.hpp, a checkpoint every `checkpoint_interval`
 // steps and at the end (train/checkpoint.hpp), and the loss curves (SVG) at the end of the stage.
-// The instruction text goes through a frozen embedding_text_encoder; the samples carry no video yet.
+// The instruction text goes through a frozen embedding_text_encoder; with trainer_options::video_encoder
+// the windows of episodes with frames carry their video latents (train/video_latents.hpp), else no video.
 // Every random draw of step s is a pure function of (seed, s), so a resumed run is bit-identical to
 // an uninterrupted one.
 #pragma once
