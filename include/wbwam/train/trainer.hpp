@@ -11,7 +11,8 @@
 //     (`schedule`; flow-matching.md §b.10)
 // with the progress line and the CSV log of train/log.hpp, a checkpoint every `checkpoint_interval`
 // steps and at the end (train/checkpoint.hpp), and the loss curves (SVG) at the end of the stage.
-// The instruction text goes through a frozen embedding_text_encoder; the samples carry no video yet.
+// The instruction text goes through a frozen embedding_text_encoder; with trainer_options::video_encoder
+// the windows of episodes with frames carry their video latents (train/video_latents.hpp), else no video.
 // Every random draw of step s is a pure function of (seed, s), so a resumed run is bit-identical to
 // an uninterrupted one.
 #pragma once
@@ -37,6 +38,7 @@
 #include "wbwam/train/config.hpp"
 #include "wbwam/train/detail/trainer_policies.hpp"
 #include "wbwam/train/log.hpp"
+#include "wbwam/train/video_latents.hpp"
 
 namespace wbwam::train {
 
@@ -48,6 +50,10 @@ struct trainer_options {
   std::FILE* progress = stdout;
   /// Window stride over the episodes (1: every start, as the reference).
   index_t window_stride = 1;
+  /// The frozen latent encoder of the episodes' frames (train/video_latents.hpp). Set: every window
+  /// of an episode with frames carries its 3-frame latent grid (has_video = true); window_stride
+  /// must then be a multiple of every such episode's video.row_stride. Unset: no sample has video.
+  std::optional<model::patch_encoder_config> video_encoder;
 };
 
 /// What one step gave.
@@ -117,6 +123,10 @@ class trainer {
   const nn::parameter_registry<Scalar>& parameters() const { return reg_; }
   const normalization_stats& action_stats() const { return stats_.action; }
   const normalization_stats& state_stats() const { return stats_.state; }
+  /// The frozen text embedding of episode e's instruction ([max_tokens, text_dim]), for inference.
+  const nn::matrix<Scalar>& text_embedding(std::size_t e) const { return text_.at(e); }
+  /// The frozen latent encoder of options.video_encoder (nullptr without one).
+  const model::patch_latent_encoder<Scalar>* video_encoder() const { return video_enc_ ? &*video_enc_ : nullptr; }
   const std::string& out_dir() const { return out_dir_; }
   /// The action representation of the stage (config `actions.representation`).
   const data::action_representation& representation() const { return repr_; }
@@ -130,6 +140,7 @@ class trainer {
           trainer_options options);
   void rebuild_normalizers();
   model::training_result forward_backward(long at, bool advance_sampler);
+  bool encode_sample_video(std::size_t i);  // video latents of draw i into video_latents_[i]
   void finish_stage();
   void initialize_weights(const initialize_from& init);
   void set_fk_joint_offsets();
@@ -160,6 +171,10 @@ class trainer {
   std::vector<model::training_sample<Scalar>> samples_;
   std::vector<nn::cref<Scalar>> targets_;
   nn::matrix<Scalar> no_video_;
+  std::optional<model::patch_latent_encoder<Scalar>> video_enc_;  // options.video_encoder
+  model::video_grid video_grid_;
+  std::vector<nn::matrix<Scalar>> video_latents_;  // per draw of the step
+  nn::matrix<Scalar> video_pixels_;
   model::training_workspace<Scalar> ws_;
   std::optional<csv_logger> csv_;
   std::optional<throughput_meter> meter_;
