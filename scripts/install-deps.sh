@@ -9,6 +9,7 @@ packages=(
   python3-torch python3-numpy zlib1g-dev libopenblas0-pthread
   libcli11-dev libyaml-cpp-dev libmujoco-dev
   librsvg2-bin
+  libopenmpi-dev openmpi-bin
 )
 missing=()
 for p in "${packages[@]}"; do

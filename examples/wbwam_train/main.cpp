@@ -11,6 +11,11 @@
 
 #include "wbwam/data/importers.hpp"
 #include "wbwam/train/trainer.hpp"
+#if defined(WBWAM_HAS_MPI)
+#include <memory>
+
+#include "wbwam/train/mpi_communicator.hpp"
+#endif
 
 int main(int argc, char** argv) {
   using namespace wbwam;
@@ -44,6 +49,18 @@ int main(int argc, char** argv) {
   app.footer("Keys for --set (dotted, value in YAML flow syntax, e.g. optimizer.lr=2e-4, sources={text_body: 1}):\n" +
              keys);
   CLI11_PARSE(app, argc, argv);
+  // Data-parallel under mpirun (docs/trainer.md "Data-parallel training"): every rank runs this
+  // command with the same arguments; rank 0 alone prints and writes. Without an MPI launch (or in a
+  // build without MPI) one process; a build without MPI refuses to run as one of several.
+  train::communicator_ref comm;
+#if defined(WBWAM_HAS_MPI)
+  std::unique_ptr<train::mpi_communicator> mpi;
+  if (train::mpi_communicator::launched()) {
+    mpi = std::make_unique<train::mpi_communicator>(&argc, &argv);
+    comm = *mpi;
+  }
+#endif
+  const bool rank0 = comm.rank() == 0;
   try {
     WBWAM_CHECK(!config_path.empty() || !resume.empty(), "wbwam_train: expected --config FILE.yaml or --resume CKPT");
     train::stage_config config;
@@ -56,7 +73,8 @@ int main(int argc, char** argv) {
     data::g1_clip_import_options imp;
     imp.source = !source.empty() ? source : config.sources.size() == 1 ? config.sources.begin()->first : "text_body";
     std::vector<data::episode> episodes = data::import_g1_clips(data_dir, imp);
-    std::printf("data: %zu clips from %s as source '%s'\n", episodes.size(), data_dir.c_str(), imp.source.c_str());
+    if (rank0)
+      std::printf("data: %zu clips from %s as source '%s'\n", episodes.size(), data_dir.c_str(), imp.source.c_str());
     model::mot_config m = model::mot_config_for<g1_wuji_layout>();
     m.video_dim = 16;  // no video yet: the video expert never runs; kept small
     m.video_ffn = 32;
@@ -69,20 +87,31 @@ int main(int argc, char** argv) {
     m.text_dim = text_dim;
     m.freq_dim = 64;
     const auto run = [&](train::trainer<float>& t) {
+      if (!rank0) {
+        t.run(max_steps < 0 ? t.total_steps() : max_steps);
+        return;
+      }
       std::printf("stage %s: step %ld of %ld, batch %d, %ld parameters\n", std::string(to_string(config.stage)).c_str(),
                   t.step_count(), t.total_steps(), config.batch_size, static_cast<long>(t.parameters().numel()));
       t.run(max_steps < 0 ? t.total_steps() : max_steps);
       std::printf("done at step %ld; checkpoints, train.csv%s in %s\n", t.step_count(),
                   t.step_count() == t.total_steps() ? ", loss.svg" : "", t.out_dir().c_str());
     };
+    train::trainer_options o;
+    o.data_parallel = comm;
     if (resume.empty()) {
-      train::trainer<float> t(config, m, std::move(episodes), out_dir);
+      train::trainer<float> t(config, m, std::move(episodes), out_dir, o);
       run(t);
     } else {
-      train::trainer<float> t(train::trainer<float>::resume_from{resume}, std::move(episodes), out_dir);
+      train::trainer<float> t(train::trainer<float>::resume_from{resume}, std::move(episodes), out_dir, o);
       run(t);
     }
-  } catch (const wbwam::error& e) {
+  } catch (const train::data_parallel_error& e) {  // raised on every rank together: each may exit
+    if (rank0) std::fprintf(stderr, "wbwam_train: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    // One rank's error while the others may wait in a collective: stop them all, naming this rank.
+    if (comm.size() > 1) comm.abort("wbwam_train: rank " + std::to_string(comm.rank()) + ": " + e.what());
     std::fprintf(stderr, "wbwam_train: %s\n", e.what());
     return 1;
   }

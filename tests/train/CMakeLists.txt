@@ -8,6 +8,29 @@ wbwam_add_test(train_log_test SOURCES log_test.cpp)
 if(TARGET wbwam::yaml AND TARGET wbwam::json)
   wbwam_add_test(train_trainer_test SOURCES trainer_test.cpp LIBS wbwam::yaml wbwam::json)
 endif()
+# Data-parallel training (train/data_parallel.hpp): the single-process parts, then 2 ranks under mpirun.
+if(TARGET wbwam::yaml AND TARGET wbwam::json)
+  wbwam_add_test(train_data_parallel_test SOURCES data_parallel_test.cpp LIBS wbwam::yaml wbwam::json)
+  find_program(WBWAM_MPIEXEC NAMES mpirun mpiexec HINTS ${MPIEXEC_EXECUTABLE})
+  if(TARGET wbwam::mpi AND WBWAM_MPIEXEC)
+    add_executable(train_mpi_trainer_test mpi_trainer_test.cpp)
+    target_link_libraries(train_mpi_trainer_test PRIVATE wbwam::mpi wbwam::yaml wbwam::json)
+    target_include_directories(train_mpi_trainer_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+    wbwam_target_defaults(train_mpi_trainer_test)
+    # Open MPI in a container: root allowed, 2 ranks on any core count, no CMA single-copy (ptrace).
+    set(_mpi_env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+                 OMPI_MCA_btl_vader_single_copy_mechanism=none)
+    foreach(mode equivalence mismatch)
+      add_test(NAME TrainMpi.${mode}
+               COMMAND ${WBWAM_MPIEXEC} -np 2 $<TARGET_FILE:train_mpi_trainer_test> ${mode} ${CMAKE_CURRENT_BINARY_DIR}/mpi_test)
+      set_tests_properties(TrainMpi.${mode} PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 300 LABELS unit
+                           PASS_REGULAR_EXPRESSION "${mode}: 0 failed checks over 2 ranks")
+    endforeach()
+  else()
+    add_test(NAME TrainMpi.skipped COMMAND sh -c "echo 'skipped: no MPI (wbwam::mpi) or no mpirun found'; exit 77")
+    set_tests_properties(TrainMpi.skipped PROPERTIES SKIP_RETURN_CODE 77 LABELS unit)
+  endif()
+endif()
 # The command (examples/wbwam_train): a few steps on the shipped clips, a resume to the end, --help.
 if(TARGET wbwam_train)
   set(_out ${CMAKE_CURRENT_BINARY_DIR}/wbwam_train_smoke)

@@ -44,6 +44,8 @@ inline constexpr const char* action_stats = "wbwam.normalizer.stats";  ///< acti
 inline constexpr const char* state_stats = "wbwam.train.state_stats";  ///< proprio stats
 inline constexpr const char* text_vocab = "wbwam.train.text_vocab";
 inline constexpr const char* text_tokens = "wbwam.train.text_max_tokens";
+/// The number of data-parallel ranks that wrote it (train/data_parallel.hpp); absent means 1.
+inline constexpr const char* world_size = "wbwam.train.world_size";
 }  // namespace training_checkpoint_keys
 
 /// Everything of a training checkpoint but its tensors.
@@ -57,6 +59,7 @@ struct training_checkpoint_info {
   data::sampler_state sampler;
   normalization_stats action_stats, state_stats;
   model::hashing_tokenizer tokenizer;
+  int world_size = 1;  ///< data-parallel ranks of the run that wrote it (the global batch is config.batch_size)
 };
 
 /// Writes the checkpoint to `path` atomically. Throws wbwam::error (nothing written, an existing

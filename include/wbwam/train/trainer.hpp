@@ -34,6 +34,7 @@
 #include "wbwam/robots/g1_29dof_rev_1_0.hpp"
 #include "wbwam/train/checkpoint.hpp"
 #include "wbwam/train/config.hpp"
+#include "wbwam/train/data_parallel.hpp"
 #include "wbwam/train/detail/trainer_policies.hpp"
 #include "wbwam/train/log.hpp"
 
@@ -47,6 +48,11 @@ struct trainer_options {
   std::FILE* progress = stdout;
   /// Window stride over the episodes (1: every start, as the reference).
   index_t window_stride = 1;
+  /// Data-parallel training (docs/trainer.md "Data-parallel training"): the communicator of the ranks
+  /// (e.g. a train::mpi_communicator), each rank running this trainer on the same data and
+  /// configuration; `batch_size` stays the global batch. Empty: one process, which refuses to start
+  /// inside a multi-process launch (check_single_process_launch).
+  communicator_ref data_parallel;
 };
 
 /// What one step gave.
@@ -113,6 +119,14 @@ class trainer {
   void rebuild_normalizers();
   model::training_result forward_backward(long at, bool advance_sampler);
   void finish_stage();
+  // Data-parallel training (train/data_parallel.hpp); with one rank each is the single-process path.
+  std::span<const model::training_sample<Scalar>> data_parallel_shard(pcg32& g);
+  model::training_loss reduced_forward_backward(long at);
+  void data_parallel_start();
+  void open_csv_log(const std::string& csv_path);
+  void save_checkpoint_agreed(long step);
+  void finish_stage_agreed();
+  bool writes_files() const { return options_.data_parallel.rank() == 0; }
 
   stage_config config_;
   trainer_options options_;
@@ -143,6 +157,10 @@ class trainer {
   model::training_workspace<Scalar> ws_;
   std::optional<csv_logger> csv_;
   std::optional<throughput_meter> meter_;
+  // Data-parallel state.
+  bool dp_started_ = false;
+  int checkpoint_world_size_ = 0;  // of the checkpoint resumed from (0: a fresh run)
+  std::vector<Scalar> fused_;      // [gradients | loss terms, video reached | one failure slot per rank]
 };
 
 /// The columns of the CSV log (after `step`).

@@ -76,6 +76,7 @@ void save_training_checkpoint(const std::string& path, const training_checkpoint
       {k::state_stats, stats_to_json(info.state_stats, -1)},
       {k::text_vocab, std::to_string(info.tokenizer.vocab)},
       {k::text_tokens, std::to_string(info.tokenizer.max_tokens)},
+      {k::world_size, std::to_string(info.world_size)},
   };
   // Float weights are stored as F32 (exact); a double trainer stores F64 (exact too).
   const io::dtype type = sizeof(Scalar) == 4 ? io::dtype::f32 : io::dtype::f64;
@@ -113,6 +114,10 @@ inline training_checkpoint_info read_training_checkpoint_info(const io::safetens
               "', the file's action stats are for layout '", info.action_stats.layout, "'");
   info.tokenizer.vocab = detail::parse_checkpoint_integer<index_t>(md, k::text_vocab);
   info.tokenizer.max_tokens = detail::parse_checkpoint_integer<index_t>(md, k::text_tokens);
+  if (md.count(k::world_size) != 0) {  // absent in the checkpoints of single-process trainers before it
+    info.world_size = detail::parse_checkpoint_integer<int>(md, k::world_size);
+    WBWAM_CHECK(info.world_size >= 1, "training checkpoint: metadata '", k::world_size, "': expected >= 1, got 0");
+  }
   return info;
 }
 

@@ -115,6 +115,7 @@ trainer<Scalar>::trainer(stage_config config, model::mot_config model, std::vect
   net_.init_default(g_init);
   text_enc_.init_default(g_init, options_.text_std);
   rebuild_normalizers();
+  if (!options_.data_parallel) check_single_process_launch("trainer");
 }
 
 template <class Scalar>
@@ -164,13 +165,14 @@ model::training_result trainer<Scalar>::forward_backward(long at, bool advance_s
   // step's from a generator seeded with SplitMix64(seed ⊕ SplitMix64(s)).
   pcg32 g(detail::splitmix64(config_.seed ^ detail::splitmix64(static_cast<std::uint64_t>(at))), 3);
   reg_.zero_grad();
-  const std::span<const model::training_sample<Scalar>> batch(samples_);
+  const std::span<const model::training_sample<Scalar>> batch = data_parallel_shard(g);  // all of it on one rank
   if (fk_) {
     data::assemble_batch<Scalar>(episodes_, refs_, nullptr, nullptr, raw_);  // un-normalized FK targets
     targets_.clear();
     for (std::size_t i = 0; i < b; ++i)
       targets_.emplace_back(raw_.sample_action(static_cast<index_t>(i)).leftCols(index_t(g1::body_dof)));
-    fk_->set_targets(targets_);
+    fk_->set_targets(std::span<const nn::cref<Scalar>>(targets_).subspan(
+        static_cast<std::size_t>(batch.data() - samples_.data()), batch.size()));
     return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_, *fk_);
   }
   return model::mot_training_step(net_, ws_, batch, time_sampler_, time_sampler_, weight_, g, step_config_);
@@ -179,13 +181,21 @@ model::training_result trainer<Scalar>::forward_backward(long at, bool advance_s
 template <class Scalar>
 model::training_loss trainer<Scalar>::probe_loss(long probe_step) {
   WBWAM_CHECK(probe_step >= 0, "trainer::probe_loss: expected a step >= 0, got ", probe_step);
-  return forward_backward(probe_step, false);
+  model::training_loss l = forward_backward(probe_step, false);
+  if (options_.data_parallel.size() > 1) {  // the global batch's loss: the mean of the shards' (collective)
+    std::array<double, 4> t{l.total, l.video, l.action, l.fk};
+    options_.data_parallel.all_reduce_sum(std::span<double>(t));
+    for (double& x : t) x /= options_.data_parallel.size();
+    l = {t[0], t[1], t[2], t[3]};
+  }
+  return l;
 }
 
 template <class Scalar>
 step_result trainer<Scalar>::step() {
   WBWAM_CHECK(step_ < config_.steps, "trainer: the stage is complete (", config_.steps, " steps)");
-  const model::training_result r = forward_backward(step_, true);
+  data_parallel_start();
+  const model::training_loss r = reduced_forward_backward(step_);  // forward_backward on one rank
   step_result out;
   out.loss = r.total;
   out.video = r.video;
@@ -214,19 +224,15 @@ long trainer<Scalar>::run(long steps) {
   const long n = std::min(steps, config_.steps - step_);
   if (n <= 0) return 0;
   const std::string csv_path = (std::filesystem::path(out_dir_) / "train.csv").string();
-  if (!csv_) {
-    if (step_ > 0 && std::filesystem::exists(csv_path))
-      csv_.emplace(csv_logger::resume(csv_path, trainer_csv_columns(), step_ + 1));
-    else
-      csv_.emplace(csv_path, trainer_csv_columns());
-  }
+  data_parallel_start();
+  open_csv_log(csv_path);  // unless open
   meter_.emplace(step_, monotonic_seconds(), config_.batch_size);
   for (long i = 0; i < n; ++i) {
     const step_result r = step();
     const std::array<double, 6> row{r.loss, r.video, r.action, r.fk, r.grad_norm, r.lr};
-    csv_->write(step_, row);
+    if (csv_) csv_->write(step_, row);  // rank 0 alone logs
     const bool last = step_ == config_.steps;
-    if (options_.progress != nullptr && (step_ % config_.log_interval == 0 || last)) {
+    if (options_.progress != nullptr && writes_files() && (step_ % config_.log_interval == 0 || last)) {
       const std::array<loss_term, 4> terms{{{"loss", r.loss}, {"video", r.video}, {"action", r.action}, {"fk", r.fk}}};
       const double now = monotonic_seconds();
       progress_info p;
@@ -240,8 +246,8 @@ long trainer<Scalar>::run(long steps) {
       std::fflush(options_.progress);
     }
     if ((config_.checkpoint_interval > 0 && step_ % config_.checkpoint_interval == 0) || last)
-      save_checkpoint(checkpoint_path(step_));
-    if (last) finish_stage();
+      save_checkpoint_agreed(step_);
+    if (last) finish_stage_agreed();
   }
   return n;
 }
@@ -277,6 +283,7 @@ void trainer<Scalar>::save_checkpoint(const std::string& path) const {
   info.action_stats = stats_.action;
   info.state_stats = stats_.state;
   info.tokenizer = text_enc_.tokenizer();
+  info.world_size = options_.data_parallel.size();
   save_training_checkpoint(path, info, reg_, text_reg_, opt_);
 }
 
@@ -302,8 +309,12 @@ void trainer<Scalar>::load_checkpoint(const std::string& path) {
   stats_.action = info.action_stats;
   stats_.state = info.state_stats;
   step_ = info.step;
+  checkpoint_world_size_ = info.world_size;
+  dp_started_ = false;  // the start-up check again, on the loaded state
   rebuild_normalizers();  // also re-encodes the texts with the loaded embedding
   csv_.reset();           // the next run continues (or starts) the log from this step
 }
 
 }  // namespace wbwam::train
+
+#include "wbwam/train/detail/trainer_data_parallel.hpp"
