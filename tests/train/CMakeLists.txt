@@ -43,6 +43,13 @@ if(TARGET wbwam_train)
            COMMAND $<TARGET_FILE:wbwam_train> --resume ${_out}/checkpoint_00000002.safetensors --out ${_out})
   set_tests_properties(wbwam_train_smoke_resume PROPERTIES FIXTURES_REQUIRED wbwam_train_run LABELS example
                        PASS_REGULAR_EXPRESSION "done at step 4; checkpoints, train.csv, loss.svg")
+  if(TARGET wbwam::mpi AND WBWAM_MPIEXEC)  # the command under mpirun: 2 ranks, rank 0 reports
+    add_test(NAME wbwam_train_mpi
+             COMMAND ${WBWAM_MPIEXEC} -np 2 $<TARGET_FILE:wbwam_train> --config ${PROJECT_SOURCE_DIR}/configs/stage3_posttrain.yaml
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/wbwam_train_mpi --set steps=2 --set batch_size=4 --action-dim 16)
+    set_tests_properties(wbwam_train_mpi PROPERTIES LABELS example ENVIRONMENT "${_mpi_env}" TIMEOUT 300
+                         PASS_REGULAR_EXPRESSION "data-parallel: 2 ranks, global batch 4 = 2 x 2 per rank.*done at step 2")
+  endif()
   add_test(NAME wbwam_train_help COMMAND $<TARGET_FILE:wbwam_train> --help)
   set_tests_properties(wbwam_train_help PROPERTIES LABELS example
                        PASS_REGULAR_EXPRESSION "--resume.*--set.*--action-dim INT[^=]*=64.*optimizer.lr")

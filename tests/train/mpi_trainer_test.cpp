@@ -8,9 +8,11 @@
 //                with an error naming it; a failure inside a collective of one rank stops every rank
 //                naming it; rank 0's failed checkpoint write stops every rank and leaves no file.
 // Every rank checks what it sees and the program fails (exit 1) if any check fails on any rank.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -96,9 +98,9 @@ std::pair<double, double> weight_difference(const train::trainer<float>& a, cons
 }
 
 // The documented tolerance (docs/trainer.md): after 4 AdamW steps at lr 3e-3 the 2-rank weights are
-// within 2e-5 of the 1-process weights (measured ~1e-6: AdamW's m̂/√v̂ amplifies the float rounding of
-// the differently ordered gradient sums where a gradient element is ~eps).
-constexpr double weight_tolerance = 2e-5;
+// within 1e-6 of the 1-process weights (|θ| ≤ 1.6; measured 8.9e-8: the float rounding of the
+// differently ordered gradient sums, which AdamW's m̂/√v̂ can amplify where a gradient element is ~eps).
+constexpr double weight_tolerance = 1e-6;
 
 std::size_t file_count(const fs::path& dir) {
   std::size_t n = 0;
@@ -261,18 +263,25 @@ void mismatch(train::mpi_communicator& comm, const fs::path& root) {
   }
 }
 
-// A Communicator that times its all-reduces (the scaling report).
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// A Communicator that times its all-reduces, wall and CPU (the scaling report).
 struct timed_communicator {
   train::mpi_communicator& inner;
-  double reduce_seconds = 0;
+  double reduce_seconds = 0, reduce_cpu = 0;
   long reduces = 0;
   int rank() const { return inner.rank(); }
   int size() const { return inner.size(); }
   template <class T>
   void all_reduce_sum(std::span<T> x) {
-    const double t0 = train::monotonic_seconds();
+    const double t0 = train::monotonic_seconds(), c0 = thread_cpu_seconds();
     inner.all_reduce_sum(x);
     reduce_seconds += train::monotonic_seconds() - t0;
+    reduce_cpu += thread_cpu_seconds() - c0;
     ++reduces;
   }
   void broadcast(std::span<char> b, int root) { inner.broadcast(b, root); }
@@ -302,14 +311,32 @@ void scaling(train::mpi_communicator& mpi, const fs::path& root, long steps) {
   train::trainer<float> t(c, m, episodes(), (root / ("s" + std::to_string(mpi.rank()))).string(), options(comm));
   t.run(2);  // warm-up (buffers, the start-up check)
   mpi.barrier();
-  comm.reduce_seconds = 0;
-  const double t0 = train::monotonic_seconds();
+  comm.reduce_seconds = comm.reduce_cpu = 0;
+  const double t0 = train::monotonic_seconds(), c0 = thread_cpu_seconds();
   for (long i = 0; i < steps; ++i) (void)t.step();
-  const double wall = train::monotonic_seconds() - t0;
+  const double wall = train::monotonic_seconds() - t0, cpu = thread_cpu_seconds() - c0;
+  // The CPU time of the step outside the all-reduce: what the rank computes (its shard, the clip and
+  // AdamW), independent of how long the loaded machine keeps it waiting for a core.
+  std::printf("rank %d of %d: CPU time per step outside the all-reduce %.2f ms (wall %.2f ms per step)\n", mpi.rank(),
+              mpi.size(), 1e3 * (cpu - comm.reduce_cpu) / steps, 1e3 * wall / steps);
   std::printf("rank %d of %d: %ld parameters, %ld steps of global batch 16 in %.3f s: %.2f steps/s; all-reduce "
               "%.4f s (%.1f%% of the step, %.3f ms per step)\n",
               mpi.rank(), mpi.size(), static_cast<long>(t.parameters().numel()), steps, wall, steps / wall,
               comm.reduce_seconds, 100 * comm.reduce_seconds / wall, 1e3 * comm.reduce_seconds / steps);
+  if (mpi.size() == 1) return;
+  // The all-reduce alone: the fused buffer's size, every rank entering together (after a barrier), so
+  // that the time is the transfer and the sum, not the wait for the slower rank. Median of 50.
+  std::vector<float> fused(static_cast<std::size_t>(t.parameters().numel()) + 5 + static_cast<std::size_t>(mpi.size()));
+  std::vector<double> times;
+  for (int i = 0; i < 50; ++i) {
+    mpi.barrier();
+    const double a = train::monotonic_seconds();
+    mpi.all_reduce_sum(std::span<float>(fused));
+    times.push_back(train::monotonic_seconds() - a);
+  }
+  std::sort(times.begin(), times.end());
+  std::printf("rank %d of %d: the all-reduce of %zu floats alone (after a barrier): median %.3f ms, min %.3f ms\n",
+              mpi.rank(), mpi.size(), fused.size(), 1e3 * times[25], 1e3 * times[0]);
 }
 
 }  // namespace
