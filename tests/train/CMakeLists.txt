@@ -18,8 +18,12 @@ if(TARGET wbwam::yaml AND TARGET wbwam::json)
     target_include_directories(train_mpi_trainer_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
     wbwam_target_defaults(train_mpi_trainer_test)
     # Open MPI in a container: root allowed, 2 ranks on any core count, no CMA single-copy (ptrace).
+    # Under AddressSanitizer (scripts/test.sh) leak detection is off for these programs: Open MPI
+    # leaks at MPI_Finalize from plugins it has already unloaded, which no suppression can name
+    # (reproduced with a 5-line MPI program); the trainer's own paths run under LeakSanitizer in
+    # train_data_parallel_test and train_trainer_test.
     set(_mpi_env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
-                 OMPI_MCA_btl_vader_single_copy_mechanism=none)
+                 OMPI_MCA_btl_vader_single_copy_mechanism=none ASAN_OPTIONS=detect_leaks=0)
     foreach(mode equivalence mismatch)
       add_test(NAME TrainMpi.${mode}
                COMMAND ${WBWAM_MPIEXEC} -np 2 $<TARGET_FILE:train_mpi_trainer_test> ${mode} ${CMAKE_CURRENT_BINARY_DIR}/mpi_test)
