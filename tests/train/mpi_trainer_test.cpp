@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -244,6 +245,16 @@ void mismatch(train::mpi_communicator& comm, const fs::path& root) {
       t.run(1);  // step 2: a checkpoint
     });
     check(!fs::exists(d / "checkpoint_00000002.safetensors"), "no checkpoint after diverged weights");
+  }
+  // A NaN action weight on rank 1 after a step: rank 1's step throws (the FK loss refuses its NaN
+  // prediction); its failure slot in the fused buffer stops rank 0 too, with rank 1's message.
+  {
+    const fs::path d = root / ("nan" + std::to_string(rank));
+    train::trainer<float> t(config(4), tiny_model(), episodes(), d.string(), options(comm));
+    t.run(1);
+    if (rank == 1) t.net().action_parameters()[0]->value(0, 0) = std::numeric_limits<float>::quiet_NaN();
+    expect_agreed_error("a failing step on rank 1", 1, "trainer: step 2: rank 1 of 2 failed: fk_loss", [&] { t.run(1); });
+    check(!fs::exists(d / "checkpoint_00000002.safetensors"), "no checkpoint after a failed step");
   }
   // Rank 0 cannot write the checkpoint (its folder is gone): every rank stops naming rank 0; no file.
   {

@@ -50,8 +50,9 @@ struct trainer_options {
   index_t window_stride = 1;
   /// Data-parallel training (docs/trainer.md "Data-parallel training"): the communicator of the ranks
   /// (e.g. a train::mpi_communicator), each rank running this trainer on the same data and
-  /// configuration; `batch_size` stays the global batch. Empty: one process, which refuses to start
-  /// inside a multi-process launch (check_single_process_launch).
+  /// configuration; `batch_size` stays the global batch. With more than one rank, run, step and
+  /// probe_loss are collectives (every rank calls them, in the same order). Empty: one process, which
+  /// refuses to start inside a multi-process launch (check_single_process_launch).
   communicator_ref data_parallel;
 };
 
