@@ -36,6 +36,7 @@
 #include "wbwam/robots/g1_29dof_rev_1_0.hpp"
 #include "wbwam/train/checkpoint.hpp"
 #include "wbwam/train/config.hpp"
+#include "wbwam/train/data_parallel.hpp"
 #include "wbwam/train/detail/trainer_policies.hpp"
 #include "wbwam/train/log.hpp"
 #include "wbwam/train/video_latents.hpp"
@@ -54,6 +55,12 @@ struct trainer_options {
   /// of an episode with frames carries its 3-frame latent grid (has_video = true); window_stride
   /// must then be a multiple of every such episode's video.row_stride. Unset: no sample has video.
   std::optional<model::patch_encoder_config> video_encoder;
+  /// Data-parallel training (docs/trainer.md "Data-parallel training"): the communicator of the ranks
+  /// (e.g. a train::mpi_communicator), each rank running this trainer on the same data and
+  /// configuration; `batch_size` stays the global batch. With more than one rank, run, step and
+  /// probe_loss are collectives (every rank calls them, in the same order). Empty: one process, which
+  /// refuses to start inside a multi-process launch (check_single_process_launch).
+  communicator_ref data_parallel;
 };
 
 /// What one step gave.
@@ -143,7 +150,15 @@ class trainer {
   bool encode_sample_video(std::size_t i);  // video latents of draw i into video_latents_[i]
   void finish_stage();
   void initialize_weights(const initialize_from& init);
-  void set_fk_joint_offsets();
+  void set_fk_joint_offsets(std::size_t first, std::size_t count);
+  // Data-parallel training (train/data_parallel.hpp); with one rank each is the single-process path.
+  std::span<const model::training_sample<Scalar>> data_parallel_shard(pcg32& g);
+  model::training_loss reduced_forward_backward(long at);
+  void data_parallel_start();
+  void open_csv_log(const std::string& csv_path);
+  void save_checkpoint_agreed(long step);
+  void finish_stage_agreed();
+  bool writes_files() const { return options_.data_parallel.rank() == 0; }
 
   stage_config config_;
   trainer_options options_;
@@ -182,6 +197,10 @@ class trainer {
   data::action_representation repr_;
   nn::matrix<Scalar> fk_offsets_;
   std::vector<nn::cref<Scalar>> fk_offset_refs_;
+  // Data-parallel state.
+  bool dp_started_ = false;
+  int checkpoint_world_size_ = 0;  // of the checkpoint resumed from (0: a fresh run)
+  std::vector<Scalar> fused_;      // [gradients | loss terms, video reached | one failure slot per rank]
 };
 
 /// The columns of the CSV log (after `step`).
