@@ -7,3 +7,5 @@ wbwam_add_test(data_windows_test SOURCES windows_test.cpp LIBS wbwam_test_alloc_
 if(TARGET wbwam::json)
   wbwam_add_test(data_mixture_sampler_test SOURCES mixture_sampler_test.cpp LIBS wbwam::json wbwam_test_alloc_counter)
 endif()
+wbwam_sources_use_data(task_suite_test.cpp)
+wbwam_add_test(data_task_suite_test SOURCES task_suite_test.cpp)
