@@ -10,5 +10,6 @@
 #include "wbwam/data/importers.hpp"
 #include "wbwam/data/mixture_sampler.hpp"
 #include "wbwam/data/splits.hpp"
+#include "wbwam/data/task_suite.hpp"
 #include "wbwam/data/window_stats.hpp"
 #include "wbwam/data/windows.hpp"
