@@ -4,6 +4,7 @@
 #pragma once
 
 #include "wbwam/eval/baselines.hpp"
+#include "wbwam/eval/episode_windows.hpp"
 #include "wbwam/eval/evaluate.hpp"
 #include "wbwam/eval/metrics.hpp"
 #include "wbwam/eval/observation.hpp"
