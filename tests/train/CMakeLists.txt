@@ -25,3 +25,6 @@ if(TARGET wbwam_train)
   set_tests_properties(wbwam_train_help PROPERTIES LABELS example
                        PASS_REGULAR_EXPRESSION "--resume.*--set.*--action-dim INT[^=]*=64.*optimizer.lr")
 endif()
+if(TARGET wbwam::yaml AND TARGET wbwam::json)
+  wbwam_add_test(train_stages_test SOURCES stages_test.cpp LIBS wbwam::yaml wbwam::json)
+endif()

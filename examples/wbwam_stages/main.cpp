@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// wbwam_stages — the main job (issue 11): WB-WAM's three training stages at miniature size on the
+// task suite (data/task_suite.hpp), then the Stage III policy against three baselines on held-out
+// demonstrations (eval/benchmark.hpp). Every piece is the library's:
+//   Stage I   configs/stage1_pretrain.yaml  on the pool (the clips that are no task's source + the hand)
+//   Stage II  configs/stage2_midtrain.yaml  on the PICO demonstrations, from Stage I's weights
+//   Stage III configs/stage3_posttrain.yaml on the robot demonstrations with the FK loss, from Stage II's
+//   (train::run_stages), the trained policy (train::policy, 20 Euler steps, seed 42 and the mean of 8),
+//   evaluation.json beside the checkpoints (eval/evaluation_json.hpp). Last line: "evaluation: PATH".
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "wbwam/data/importers.hpp"
+#include "wbwam/data/task_suite.hpp"
+#include "wbwam/eval/benchmark.hpp"
+#include "wbwam/eval/episode_windows.hpp"
+#include "wbwam/eval/evaluation_json.hpp"
+#include "wbwam/train/policy.hpp"
+#include "wbwam/train/stages.hpp"
+
+namespace {
+
+using namespace wbwam;
+
+struct options {
+  std::string out = "wbwam_stages_out", data = std::string(WBWAM_DATA_DIR) + "/g1_motions";
+  std::string configs = WBWAM_CONFIG_DIR;
+  bool quick = false;
+  std::array<long, 3> steps{-1, -1, -1};  // -1: the preset's
+  long batch = -1, eval_stride = 2, action_dim = 64, layers = 2;
+  std::vector<std::string> overrides[3];
+};
+
+train::stage_config stage_config(const options& o, int s, const char* file) {
+  train::stage_config c = train::load_stage_config(o.configs + "/" + file);
+  std::vector<std::string> set = o.overrides[s];
+  if (s == 0) set.insert(set.begin(), "sources={text_body: 1, hand: 1}");  // the Stage I sources without video
+  if (o.quick) set.insert(set.begin(), {"steps=6", "batch_size=4", "checkpoint_interval=0", "log_interval=3"});
+  if (o.steps[std::size_t(s)] >= 0) set.push_back("steps=" + std::to_string(o.steps[std::size_t(s)]));
+  if (o.batch > 0) set.push_back("batch_size=" + std::to_string(o.batch));
+  train::apply_overrides(c, set);
+  return c;
+}
+
+double since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options o;
+  CLI::App app{"wbwam_stages: WB-WAM's three stages on the task suite, then the held-out evaluation (issue 11)"};
+  app.option_defaults()->always_capture_default();
+  app.add_option("--out", o.out, "output folder: stage1/, stage2/, stage3/ (checkpoints, train.csv, loss.svg), evaluation.json");
+  app.add_option("--data", o.data, "folder with clips.csv, the G1 clips and hands/wuji_wave.csv");
+  app.add_option("--configs", o.configs, "folder with the three stage presets");
+  app.add_flag("--quick", o.quick, "a smoke run: 6 steps of batch 4 per stage, few demonstrations (the ctest)");
+  app.add_option("--stage1-steps", o.steps[0], "Stage I steps (-1: the preset's)")->check(CLI::Range(-1L, 10000000L));
+  app.add_option("--stage2-steps", o.steps[1], "Stage II steps (-1: the preset's)")->check(CLI::Range(-1L, 10000000L));
+  app.add_option("--stage3-steps", o.steps[2], "Stage III steps (-1: the preset's)")->check(CLI::Range(-1L, 10000000L));
+  app.add_option("--batch", o.batch, "batch size of every stage (-1: the presets')")->check(CLI::Range(-1L, 4096L));
+  app.add_option("--set1", o.overrides[0], "override a Stage I key, key=value (repeatable)");
+  app.add_option("--set2", o.overrides[1], "override a Stage II key, key=value (repeatable)");
+  app.add_option("--set3", o.overrides[2], "override a Stage III key, key=value (repeatable)");
+  app.add_option("--eval-stride", o.eval_stride, "held-out window starts every n rows")->check(CLI::Range(1L, 1000L));
+  app.add_option("--action-dim", o.action_dim, "action expert width")->check(CLI::Range(8L, 1024L));
+  app.add_option("--layers", o.layers, "MoT layers")->check(CLI::Range(1L, 16L));
+  CLI11_PARSE(app, argc, argv);
+  try {
+    // 1. The task suite.
+    const auto clips = data::import_g1_clips(o.data);
+    const auto hand = data::hand_episode(data::load_hand_csv(o.data + "/hands/wuji_wave.csv"));
+    data::task_suite_options so;
+    if (o.quick) so.robot_train_demos = 2, so.robot_held_out_demos = 1, so.pico_demos = 4;
+    data::task_suite suite = data::make_task_suite(clips, hand, so);
+    std::printf("task suite: %zu tasks; %zu robot demos for training (seeds 0..%ld), %zu held out (seeds %llu..%llu), "
+                "%zu PICO demos; Stage I pool of %zu episodes\n",
+                suite.primitives.size(), suite.robot_train.size(), long(so.robot_train_demos - 1),
+                suite.robot_held_out.size(), (unsigned long long)data::task_suite_seeds::robot_held_out,
+                (unsigned long long)(data::task_suite_seeds::robot_held_out + std::uint64_t(so.robot_held_out_demos) - 1),
+                suite.pico.size(), suite.pool.size());
+    // Held-out and nearest-neighbour windows before the episodes move into the trainers.
+    const auto held = eval::demo_windows(suite.robot_held_out, 20, o.eval_stride);
+    const auto training = eval::demo_windows(suite.robot_train, data::action_horizon, 1);
+
+    // 2. The three stages.
+    model::mot_config m = model::mot_config_for<g1_wuji_layout>();
+    m.video_dim = 16, m.video_ffn = 32, m.latent_channels = 4;  // no video: the video expert never runs
+    m.action_dim = o.action_dim, m.action_ffn = 4 * o.action_dim, m.layers = o.layers;
+    m.heads = 2, m.head_dim = 16, m.text_dim = 64, m.freq_dim = 64;
+    namespace fs = std::filesystem;
+    std::vector<train::stage_plan> plans{
+        {"Stage I", stage_config(o, 0, "stage1_pretrain.yaml"), std::move(suite.pool), (fs::path(o.out) / "stage1").string()},
+        {"Stage II", stage_config(o, 1, "stage2_midtrain.yaml"), std::move(suite.pico), (fs::path(o.out) / "stage2").string()},
+        {"Stage III", stage_config(o, 2, "stage3_posttrain.yaml"), std::move(suite.robot_train),
+         (fs::path(o.out) / "stage3").string()}};
+    const train::eval_config ec = plans[2].config.eval;
+    const auto stages = train::run_stages<float>(std::move(plans), m);
+    const double train_s = since(t0);
+
+    // 3. The evaluation.
+    const auto t_eval = std::chrono::steady_clock::now();
+    train::policy_options po;
+    po.denoise_steps = std::size_t(ec.denoise_steps);
+    train::policy<float> policy(stages.back().checkpoint, po);
+    eval::evaluation_options eo;
+    eo.executed_steps = ec.executed_steps, eo.samples = ec.samples, eo.seed = ec.seed;
+    eo.success_threshold_mm = ec.success_threshold_mm;
+    eval::evaluator<> ev(eo);
+    const auto table = eval::evaluate_against_baselines(
+        ev, held, training, policy, "Stage III policy",
+        "held-out robot demonstrations of the task suite (seeds 1000000+, a window every " +
+            std::to_string(o.eval_stride) + " rows)");
+    const std::string json = (fs::path(o.out) / "evaluation.json").string();
+    eval::write_evaluation_json(json, table);
+    std::printf("\n%s\n%s\n", eval::format_table(table).c_str(), eval::format_step_table(table).c_str());
+    std::printf("verdict (Stage III, seed 42): %s\n", eval::describe(eval::compare_with_baselines(table, 0)).c_str());
+    std::printf("verdict (Stage III, mean of %d chunks): %s\n", ec.samples,
+                eval::describe(eval::compare_with_baselines(table, 1)).c_str());
+    for (const auto& s : stages) std::printf("time: %s %.1f s (%ld steps)\n", s.name.c_str(), s.seconds, s.steps);
+    std::printf("time: training %.1f s, evaluation %.1f s, total %.1f s\n", train_s, since(t_eval), since(t0));
+    std::printf("evaluation: %s\n", json.c_str());
+  } catch (const wbwam::error& e) {
+    std::fprintf(stderr, "wbwam_stages: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
