@@ -5,6 +5,7 @@
 // splits.hpp alone need only Eigen.
 #pragma once
 
+#include "wbwam/data/action_representation.hpp"
 #include "wbwam/data/episode.hpp"
 #include "wbwam/data/episode_store.hpp"
 #include "wbwam/data/importers.hpp"
