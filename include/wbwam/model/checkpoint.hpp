@@ -92,6 +92,7 @@ void for_each_config_field(F&& f, const mot_config& c) {
 inline std::string mot_config_to_json(const mot_config& c) {
   nlohmann::json j = nlohmann::json::object();
   detail::for_each_config_field([&](const char* name, const auto& v) { j[name] = v; }, c);
+  if (c.proprio_to_actions) j["proprio_to_actions"] = true;  // written only when on: default files unchanged
   return j.dump();
 }
 
@@ -101,7 +102,8 @@ inline mot_config mot_config_from_json(std::string_view text) {
   WBWAM_CHECK(j.is_object(), "checkpoint: expected the model config to be a JSON object, got ", io::json_shown(j));
   io::check_keys(j,
                  {"video_dim", "video_ffn", "action_dim", "action_ffn", "heads", "head_dim", "layers",
-                  "latent_channels", "action_channels", "proprio_dim", "text_dim", "freq_dim", "eps", "rope_theta"},
+                  "latent_channels", "action_channels", "proprio_dim", "text_dim", "freq_dim", "eps", "rope_theta",
+                  "proprio_to_actions"},
                  "checkpoint: the model config");
   mot_config c;
   auto read = [&](const char* name, auto& field) {
@@ -129,6 +131,11 @@ inline mot_config mot_config_from_json(std::string_view text) {
   read("freq_dim", c.freq_dim);
   read("eps", c.eps);
   read("rope_theta", c.rope_theta);
+  if (j.contains("proprio_to_actions")) {  // optional (absent: off, the reference model)
+    WBWAM_CHECK(j["proprio_to_actions"].is_boolean(), "checkpoint: model config field 'proprio_to_actions': expected "
+                "true or false, got ", io::json_shown(j["proprio_to_actions"]));
+    c.proprio_to_actions = j["proprio_to_actions"].get<bool>();
+  }
   return c;
 }
 
@@ -152,6 +159,9 @@ inline void check_config_matches(const mot_config& model, const mot_config& file
                     os.str(), ", the file has ", theirs[name]);
       },
       model);
+  WBWAM_CHECK(model.proprio_to_actions == file.proprio_to_actions, "checkpoint: model config mismatch in "
+              "'proprio_to_actions': the model expects ", model.proprio_to_actions ? "true" : "false", ", the file has ",
+              file.proprio_to_actions ? "true" : "false");
 }
 
 /// Everything of a checkpoint but the weights, validated without a model: the format, every

@@ -33,6 +33,11 @@ struct mot_config {
   index_t freq_dim = 256;        ///< sinusoid width of the time embedding
   double eps = 1e-6;
   double rope_theta = 10000.0;
+  /// Also add Linear(proprio) ("action.proprio_embedding", proprio_dim → action_dim) to every action
+  /// token, besides the reference's one proprio context token (a wbwam option, off by default;
+  /// docs/model.md "Proprio in the action tokens"). Off: the parameters and every result are the
+  /// reference model's.
+  bool proprio_to_actions = false;
 };
 
 /// One sample's inputs to the joint forward.
@@ -66,6 +71,9 @@ struct action_cache {
   /// snapshot like the K/V: prefill again after changing weights). Empty: the steps use the weights.
   std::vector<typename nn::dit_block<Scalar>::packed> blocks;
   typename nn::linear<Scalar>::packed action_in, action_out;
+  /// [1, action_dim] Linear(proprio) added to every action token (mot_config::proprio_to_actions;
+  /// filled by prefill, empty otherwise).
+  matrix<Scalar> proprio_tokens;
 };
 
 /// The MoT. Parameter names: "video.*" (patch_embedding, text_embedding.{0,2}, time_embedding,
@@ -104,6 +112,8 @@ class mot {
     std::vector<nn::kv_cache<Scalar>> context_kv;  // action_step's fallback when the cache has none
     mask_matrix prefill_mask;                      // the multi-frame prefill's video mask
     video_grid prefill_mask_grid{-1, -1, -1};
+    typename nn::linear<Scalar>::workspace proprio_a;  // mot_config::proprio_to_actions
+    matrix<Scalar> pa, dpa;
   };
 
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
@@ -125,6 +135,8 @@ class mot {
     }
     head_v_ = nn::output_head<Scalar>(reg, "video.head", cfg.video_dim, cfg.latent_channels, cfg.eps);
     act_out_ = nn::linear<Scalar>(reg, "action.head", cfg.action_dim, cfg.action_channels);
+    if (cfg.proprio_to_actions)
+      proprio_a_ = nn::linear<Scalar>(reg, "action.proprio_embedding", cfg.proprio_dim, cfg.action_dim);
     core_ = nn::sdpa<Scalar>(cfg.heads, cfg.head_dim);
     for (std::size_t i = first; i < reg.size(); ++i)
       (reg[i].name.rfind("video.", 0) == 0 ? video_params_ : action_params_).push_back(&reg[i]);
@@ -155,6 +167,7 @@ class mot {
     }
     head_v_.init_default(g);
     act_out_.init_default(g);
+    if (cfg_.proprio_to_actions) proprio_a_.init_default(g);  // last: the default init stream is unchanged
   }
 
   /// Joint forward of one sample → velocity predictions v̂_video [Sv, latent_channels] and
@@ -173,6 +186,7 @@ class mot {
     time_a_.forward(ws.time_a, ws.t_a, ws.e_a, ws.e0_a);
     if (sv > 0) patch_.forward(ws.patch, in.video, ws.xv[0]);
     act_in_.forward(ws.act_in, in.action, ws.xa[0]);
+    add_proprio_tokens(ws, in.proprio);
     run_layers(ws, in.mask, v_video, v_action);
   }
 
@@ -223,6 +237,7 @@ class mot {
     ws.vin.bottomRows(sv) = cond;
     patch_.forward(ws.patch, ws.vin, ws.xv[0]);
     act_in_.forward(ws.act_in, in.action, ws.xa[0]);
+    add_proprio_tokens(ws, in.proprio);
     run_layers(ws, in.mask, v_video, v_action);
   }
 
@@ -279,6 +294,11 @@ class mot {
     }
     if (video) patch_.backward(ws.patch, ws.dyv, nn::no_grad<Scalar>());
     act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
+    if (cfg_.proprio_to_actions) {  // every token got the same Linear(proprio): the summed gradient
+      nn::ensure_shape(ws.dpa, 1, cfg_.action_dim);
+      ws.dpa = ws.dya.colwise().sum();
+      proprio_a_.backward(ws.proprio_a, ws.dpa, nn::no_grad<Scalar>());
+    }
     if (video) time_v_.backward(ws.time_v, ws.de_v, ws.de0_v);
     time_a_.backward(ws.time_a, nn::no_grad<Scalar>(), ws.de0_a);
     nn::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
@@ -368,6 +388,7 @@ class mot {
       video_[l].finish(lw.v, ws.xv[l], lw.o, ws.tt_v, ws.ctx_v, ws.xv[l + 1]);
     }
     cache.context = ws.ctx_a;
+    cache_proprio_tokens(cache, proprio);
     fill_context_kv(cache.context, cache.context_kv);
     cache.context_kv_of = cache.context;
     pack_action_expert(cache);
@@ -387,6 +408,7 @@ class mot {
       core_.pack_kv(kv.k, kv.v, cache.packed_layers[l]);
     }
     cache.context = ws.ctx_a;
+    cache_proprio_tokens(cache, proprio);
     fill_context_kv(cache.context, cache.context_kv);
     cache.context_kv_of = cache.context;
     pack_action_expert(cache);
@@ -423,6 +445,11 @@ class mot {
       act_in_.apply(cache.action_in, action, ws.xa[0]);
     else
       act_in_.apply(action, ws.xa[0]);
+    if (cfg_.proprio_to_actions) {
+      WBWAM_CHECK(cache.proprio_tokens.rows() == 1 && cache.proprio_tokens.cols() == cfg_.action_dim,
+                  "mot action_step: expected the cache's proprio tokens (call prefill first)");
+      ws.xa[0].rowwise() += cache.proprio_tokens.row(0);
+    }
     // The text cross-attention K/V of the chunk's context: from the cache, or recomputed when the
     // cache has none for this context (a cache assembled by hand).
     const bool cached_ctx = cache.context_kv.size() == action_.size() && cache.context_kv_of.rows() == cache.context.rows() &&
@@ -533,6 +560,19 @@ class mot {
     }
   }
 
+  // mot_config::proprio_to_actions: Linear(proprio) added to every action token (forward, kept for backward).
+  void add_proprio_tokens(workspace& ws, cref<Scalar> proprio) const {
+    if (!cfg_.proprio_to_actions) return;
+    nn::ensure_shape(ws.pa, 1, cfg_.action_dim);
+    proprio_a_.forward(ws.proprio_a, proprio, ws.pa);
+    ws.xa[0].rowwise() += ws.pa.row(0);
+  }
+  void cache_proprio_tokens(action_cache<Scalar>& cache, cref<Scalar> proprio) const {
+    if (!cfg_.proprio_to_actions) return;
+    nn::ensure_shape(cache.proprio_tokens, 1, cfg_.action_dim);
+    proprio_a_.apply(proprio, cache.proprio_tokens);
+  }
+
   // The action expert's packed weights for action_step.
   void pack_action_expert(action_cache<Scalar>& cache) const {
     if (cache.blocks.size() != action_.size()) cache.blocks.resize(action_.size());
@@ -618,6 +658,7 @@ class mot {
   mot_config cfg_;
   std::vector<nn::parameter<Scalar>*> video_params_, action_params_;
   nn::linear<Scalar> patch_, act_in_, act_out_, proprio_;
+  nn::linear<Scalar> proprio_a_;  // mot_config::proprio_to_actions
   nn::feed_forward<Scalar> text_v_, text_a_;
   nn::time_embedder<Scalar> time_v_, time_a_;
   std::vector<nn::dit_block<Scalar>> video_, action_;
