@@ -31,18 +31,24 @@ struct options {
   std::string out = "wbwam_stages_out", data = std::string(WBWAM_DATA_DIR) + "/g1_motions";
   std::string configs = WBWAM_CONFIG_DIR;
   bool quick = false;
-  std::array<long, 3> steps{-1, -1, -1};  // -1: the preset's
-  long batch = -1, eval_stride = 2, action_dim = 64, layers = 2;
+  std::array<long, 3> steps{400, 1200, 2400};  // the presets: 400, 400, 800 (README: measured)
+  long batch = -1, eval_stride = 4, action_dim = 64, layers = 2;
+  std::string representation = "relative";  // README: measured against the reference's "absolute"
+  bool proprio_to_actions = true;
   std::vector<std::string> overrides[3];
 };
 
 train::stage_config stage_config(const options& o, int s, const char* file) {
   train::stage_config c = train::load_stage_config(o.configs + "/" + file);
-  std::vector<std::string> set = o.overrides[s];
-  if (s == 0) set.insert(set.begin(), "sources={text_body: 1, hand: 1}");  // the Stage I sources without video
-  if (o.quick) set.insert(set.begin(), {"steps=6", "batch_size=4", "checkpoint_interval=0", "log_interval=3"});
+  // In order (a later assignment wins): the example's sizes, the Stage I sources without video, the
+  // --quick sizes, the representation, --batch, then --setN.
+  std::vector<std::string> set;
   if (o.steps[std::size_t(s)] >= 0) set.push_back("steps=" + std::to_string(o.steps[std::size_t(s)]));
+  if (s == 0) set.emplace_back("sources={text_body: 1, hand: 1}");
+  if (o.quick) set.insert(set.end(), {"steps=6", "batch_size=4", "checkpoint_interval=0", "log_interval=3"});
+  set.push_back("actions.representation=" + o.representation);
   if (o.batch > 0) set.push_back("batch_size=" + std::to_string(o.batch));
+  set.insert(set.end(), o.overrides[s].begin(), o.overrides[s].end());
   train::apply_overrides(c, set);
   return c;
 }
@@ -61,10 +67,11 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "output folder: stage1/, stage2/, stage3/ (checkpoints, train.csv, loss.svg), evaluation.json");
   app.add_option("--data", o.data, "folder with clips.csv, the G1 clips and hands/wuji_wave.csv");
   app.add_option("--configs", o.configs, "folder with the three stage presets");
-  app.add_flag("--quick", o.quick, "a smoke run: 6 steps of batch 4 per stage, few demonstrations (the ctest)");
-  app.add_option("--stage1-steps", o.steps[0], "Stage I steps (-1: the preset's)")->check(CLI::Range(-1L, 10000000L));
-  app.add_option("--stage2-steps", o.steps[1], "Stage II steps (-1: the preset's)")->check(CLI::Range(-1L, 10000000L));
-  app.add_option("--stage3-steps", o.steps[2], "Stage III steps (-1: the preset's)")->check(CLI::Range(-1L, 10000000L));
+  app.add_flag("--quick", o.quick,
+              "a smoke run: 6 steps of batch 4 per stage, few demonstrations, a window every 20 rows (the ctest)");
+  app.add_option("--stage1-steps", o.steps[0], "Stage I steps (-1: the preset's, 400)")->check(CLI::Range(-1L, 10000000L));
+  app.add_option("--stage2-steps", o.steps[1], "Stage II steps (-1: the preset's, 400)")->check(CLI::Range(-1L, 10000000L));
+  app.add_option("--stage3-steps", o.steps[2], "Stage III steps (-1: the preset's, 800)")->check(CLI::Range(-1L, 10000000L));
   app.add_option("--batch", o.batch, "batch size of every stage (-1: the presets')")->check(CLI::Range(-1L, 4096L));
   app.add_option("--set1", o.overrides[0], "override a Stage I key, key=value (repeatable)");
   app.add_option("--set2", o.overrides[1], "override a Stage II key, key=value (repeatable)");
@@ -72,6 +79,10 @@ int main(int argc, char** argv) {
   app.add_option("--eval-stride", o.eval_stride, "held-out window starts every n rows")->check(CLI::Range(1L, 1000L));
   app.add_option("--action-dim", o.action_dim, "action expert width")->check(CLI::Range(8L, 1024L));
   app.add_option("--layers", o.layers, "MoT layers")->check(CLI::Range(1L, 16L));
+  app.add_flag("--proprio-to-actions,!--no-proprio-to-actions", o.proprio_to_actions,
+               "add Linear(proprio) to every action token (mot_config::proprio_to_actions)");
+  app.add_option("--representation", o.representation, "actions.representation of every stage")
+      ->check(CLI::IsMember({"absolute", "relative", "relative_with_absolute_vyaw", "absolute_with_relative_vyaw"}));
   CLI11_PARSE(app, argc, argv);
   try {
     // 1. The task suite.
@@ -87,6 +98,7 @@ int main(int argc, char** argv) {
                 (unsigned long long)(data::task_suite_seeds::robot_held_out + std::uint64_t(so.robot_held_out_demos) - 1),
                 suite.pico.size(), suite.pool.size());
     // Held-out and nearest-neighbour windows before the episodes move into the trainers.
+    if (o.quick) o.eval_stride = 20;
     const auto held = eval::demo_windows(suite.robot_held_out, 20, o.eval_stride);
     const auto training = eval::demo_windows(suite.robot_train, data::action_horizon, 1);
 
@@ -95,6 +107,10 @@ int main(int argc, char** argv) {
     m.video_dim = 16, m.video_ffn = 32, m.latent_channels = 4;  // no video: the video expert never runs
     m.action_dim = o.action_dim, m.action_ffn = 4 * o.action_dim, m.layers = o.layers;
     m.heads = 2, m.head_dim = 16, m.text_dim = 64, m.freq_dim = 64;
+    m.proprio_to_actions = o.proprio_to_actions;
+    std::printf("model: MoT %ld layers, action expert %ld wide, no video; actions.representation %s; proprio %s\n",
+                long(m.layers), long(m.action_dim), o.representation.c_str(),
+                m.proprio_to_actions ? "as the context token and added to every action token" : "as the context token");
     namespace fs = std::filesystem;
     std::vector<train::stage_plan> plans{
         {"Stage I", stage_config(o, 0, "stage1_pretrain.yaml"), std::move(suite.pool), (fs::path(o.out) / "stage1").string()},

@@ -11,5 +11,6 @@ if(TARGET wbwam_stages)
   set_tests_properties(wbwam_stages_help PROPERTIES LABELS example
                        PASS_REGULAR_EXPRESSION "--quick.*--stage3-steps.*--set3.*--eval-stride")
   add_test(NAME wbwam_stages_bad_data COMMAND $<TARGET_FILE:wbwam_stages> --quick --data /nonexistent)
-  set_tests_properties(wbwam_stages_bad_data PROPERTIES LABELS example WILL_FAIL TRUE)
+  set_tests_properties(wbwam_stages_bad_data PROPERTIES LABELS example
+                       PASS_REGULAR_EXPRESSION "wbwam_stages: .*/nonexistent/clips.csv")
 endif()
