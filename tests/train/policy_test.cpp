@@ -213,13 +213,20 @@ Eigen::MatrixXd hand_chunk(const train::trainer<float>& t, const io::safetensors
 class PolicyHandAssembly : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(PolicyHandAssembly, EqualsThePiecesRunByHand) {
-  const std::string rep = GetParam();
+  // "<representation>" or "<representation>+proprio" (mot_config::proprio_to_actions)
+  const std::string param = GetParam();
+  const bool proprio = param.ends_with("+proprio");
+  const std::string rep = proprio ? param.substr(0, param.size() - 8) : param;
   const auto episodes = tiny_episodes();
-  train::trainer<float> t(tiny_config(5, true, rep), tiny_model(), episodes, fresh_dir("hand_" + rep), quiet());
+  model::mot_config mc = tiny_model();
+  mc.proprio_to_actions = proprio;
+  train::trainer<float> t(tiny_config(5, true, rep), mc, episodes, fresh_dir("hand_" + rep + (proprio ? "_p" : "")),
+                          quiet());
   t.run(5);
   const std::string ckpt = t.checkpoint_path(5);
   train::policy<float> p(ckpt);
   EXPECT_EQ(p.representation().name(), rep);
+  EXPECT_EQ(p.model_config().proprio_to_actions, proprio);  // stored in the checkpoint's model config
   EXPECT_EQ(p.horizon(), 32);
   // The masks from the stats: the 72 dims of the episodes, not the padding.
   EXPECT_EQ(p.action_mask().leftCols(72).minCoeff(), 1.0f);
@@ -250,7 +257,7 @@ TEST_P(PolicyHandAssembly, EqualsThePiecesRunByHand) {
 
 INSTANTIATE_TEST_SUITE_P(Representations, PolicyHandAssembly,
                          ::testing::Values("absolute", "relative", "relative_with_absolute_vyaw",
-                                           "absolute_with_relative_vyaw"));
+                                           "absolute_with_relative_vyaw", "absolute+proprio", "relative+proprio"));
 
 TEST(Policy, EvaluatesThroughTheEvaluatorAndRefusesBadInput) {
   const auto episodes = tiny_episodes();
