@@ -39,6 +39,9 @@ int main(int argc, char** argv) {
   app.add_option("--heads", heads, "attention heads (new runs)")->check(CLI::Range(1L, 64L));
   app.add_option("--head-dim", head_dim, "head width, >= 6 for the 3-D RoPE (new runs)")->check(CLI::Range(6L, 1024L));
   app.add_option("--text-dim", text_dim, "text embedding width (new runs)")->check(CLI::Range(1L, 4096L));
+  bool proprio_to_actions = false;
+  app.add_flag("--proprio-to-actions", proprio_to_actions,
+               "also add the proprio embedding to every action token (new runs; docs/model.md)");
   std::string keys;
   for (const auto& k : train::config_keys()) keys += " " + k;
   app.footer("Keys for --set (dotted, value in YAML flow syntax, e.g. optimizer.lr=2e-4, sources={text_body: 1}):\n" +
@@ -68,6 +71,7 @@ int main(int argc, char** argv) {
     m.head_dim = head_dim;
     m.text_dim = text_dim;
     m.freq_dim = 64;
+    m.proprio_to_actions = proprio_to_actions;
     const auto run = [&](train::trainer<float>& t) {
       std::printf("stage %s: step %ld of %ld, batch %d, %ld parameters\n", std::string(to_string(config.stage)).c_str(),
                   t.step_count(), t.total_steps(), config.batch_size, static_cast<long>(t.parameters().numel()));
