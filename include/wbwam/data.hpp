@@ -5,10 +5,12 @@
 // splits.hpp alone need only Eigen.
 #pragma once
 
+#include "wbwam/data/action_representation.hpp"
 #include "wbwam/data/episode.hpp"
 #include "wbwam/data/episode_store.hpp"
 #include "wbwam/data/importers.hpp"
 #include "wbwam/data/mixture_sampler.hpp"
 #include "wbwam/data/splits.hpp"
+#include "wbwam/data/task_suite.hpp"
 #include "wbwam/data/window_stats.hpp"
 #include "wbwam/data/windows.hpp"
