@@ -6,11 +6,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <vector>
 
 #include "wbwam/backend/eigen.hpp"
+#include "wbwam/core/fork_join_pool.hpp"
 #include "wbwam/core/random.hpp"
 #include "wbwam/flow/loss_weight.hpp"
 #include "wbwam/flow/path.hpp"
@@ -56,6 +58,15 @@ struct training_config {
   /// Also compute ∂L/∂text of every sample (training_workspace::text_gradient), for a learned text
   /// encoder trained through the step. Off by default (it costs the context MLPs' input gradients).
   bool text_gradient = false;
+  /// Threads the step splits the batch over (0: all cores, std::thread::hardware_concurrency(); at
+  /// most one per sample). Thread k takes the contiguous samples [B·k/n, B·(k+1)/n) through their
+  /// forward and backward passes on its own workspaces and its own gradient accumulator; the
+  /// accumulators are added into the registry's gradients in the fixed order k = 1, 2, … after the
+  /// backward passes. The random draws, the mask strategy, the losses and the FK term stay on the
+  /// calling thread in sample order. So the step is bit for bit deterministic for a given seed and
+  /// thread count; different thread counts agree to rounding (the gradient sums are grouped
+  /// differently). 1: the single-threaded step, bit for bit the step before this option.
+  unsigned threads = 0;
 
   /// The released model configuration (`wbwam_optional_idm.yaml`): the defaults, named.
   static training_config wbwam_optional_idm() { return {}; }
@@ -110,6 +121,32 @@ struct training_workspace {
   std::vector<Scalar> w_action;  ///< w(σ_a) per sample
   matrix<Scalar> no_video;       ///< [0, latent_channels]
   std::vector<sample_draws> draws;  ///< per sample, returned as training_result::draws
+
+  /// The multi-core step's state (training_config::threads): per thread k ≥ 1 a copy of the MoT on
+  /// its own registry (the weights copied in at every step, its gradients thread k's accumulator)
+  /// and the persistent thread pool. Made at the first step with more than one thread (warm-up) and
+  /// for the network of that step (another network rebuilds them). A copy of the workspace starts
+  /// without them.
+  struct thread_replica {
+    nn::parameter_registry<Scalar> reg;
+    std::optional<mot<Scalar>> net;
+    std::vector<nn::parameter<Scalar>*> params;  ///< the copy's MoT parameters, in the order of the source's
+  };
+  struct thread_state {
+    std::vector<std::unique_ptr<thread_replica>> replicas;  ///< replicas[k − 1] is thread k's
+    std::unique_ptr<fork_join_pool> pool;
+    const mot<Scalar>* of = nullptr;          ///< the network the replicas copy
+    std::vector<nn::parameter<Scalar>*> source;  ///< its parameters (video, then action)
+    thread_state() = default;
+    thread_state(const thread_state&) {}
+    thread_state& operator=(const thread_state& o) {
+      if (this != &o) *this = thread_state();
+      return *this;
+    }
+    thread_state(thread_state&&) noexcept = default;
+    thread_state& operator=(thread_state&&) noexcept = default;
+  };
+  thread_state threads;
 
   /// ∂L_total/∂text of sample b of the last step (training_config::text_gradient), [L, text_dim].
   const matrix<Scalar>& text_gradient(std::size_t b) const;

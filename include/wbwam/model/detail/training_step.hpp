@@ -2,8 +2,11 @@
 // Implementation of model/training_step.hpp.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
+#include <thread>
 #include <type_traits>
 #include <utility>
 
@@ -132,6 +135,52 @@ void path_point_and_target(const Path& path, sigma_time sigma, View x0, View eps
   path.target(x0, eps, t, u);
 }
 
+
+/// The step's thread count: training_config::threads (0: all cores), at most one per sample.
+inline unsigned step_thread_count(unsigned requested, std::size_t batch) {
+  unsigned n = requested != 0 ? requested : std::max(1u, std::thread::hardware_concurrency());
+  if (static_cast<std::size_t>(n) > batch) n = static_cast<unsigned>(batch);
+  return std::max(1u, n);
+}
+
+/// Makes (warm-up) the pool and the network copies a step of `nt` threads needs, for `net`.
+template <class Scalar>
+unsigned prepare_step_threads(const mot<Scalar>& net,
+                              typename training_workspace<Scalar>::thread_state& th,
+                              unsigned requested,
+                              std::size_t batch) {
+  const unsigned nt = step_thread_count(requested, batch);
+  if (nt == 1) return 1;
+  if (th.of != &net) {
+    th.replicas.clear();
+    th.source.clear();
+    for (auto* p : net.video_parameters()) th.source.push_back(p);
+    for (auto* p : net.action_parameters()) th.source.push_back(p);
+    th.of = &net;
+  }
+  while (th.replicas.size() + 1 < nt) {
+    auto r = std::make_unique<typename training_workspace<Scalar>::thread_replica>();
+    r->net.emplace(r->reg, net.config());
+    for (auto* p : r->net->video_parameters()) r->params.push_back(p);
+    for (auto* p : r->net->action_parameters()) r->params.push_back(p);
+    WBWAM_CHECK(r->params.size() == th.source.size(), "mot_training_step: the network copy has ", r->params.size(),
+                " parameters, the network ", th.source.size());
+    th.replicas.push_back(std::move(r));
+  }
+  if (!th.pool || th.pool->participants() < nt) {
+    th.pool.reset();
+    th.pool = std::make_unique<fork_join_pool>(nt);
+  }
+  return nt;
+}
+
+/// Thread k's copy gets the network's current weights (same shapes: no allocation).
+template <class Scalar>
+void copy_weights(typename training_workspace<Scalar>::thread_state& th, unsigned k) {
+  auto& dst = th.replicas[k - 1]->params;
+  for (std::size_t i = 0; i < dst.size(); ++i) dst[i]->value = th.source[i]->value;
+}
+
 template <class Scalar,
           TimeSampler SV,
           TimeSampler SA,
@@ -251,8 +300,12 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
   // 2. The mask strategy's input treatment over the batch (reference: a₀, y_a, u_a zero-filled where masked).
   mask.template prepare<B>(batch_view(ws.a0, nb), batch_view(ws.ya, nb), batch_view(ws.ua, nb), batch_view(ws.am, nb));
 
-  // 3. Forward passes.
-  for (index_t b = 0; b < nb; ++b) {
+  // 3. Forward passes: per thread its contiguous block of samples on its own network copy (k = 0:
+  // `net` itself), the copies' weights refreshed first.
+  const unsigned nt = prepare_step_threads(net, ws.threads, cfg.threads, batch.size());
+  auto first_of = [&](unsigned k) { return static_cast<index_t>((static_cast<std::size_t>(nb) * k) / nt); };
+  auto net_of = [&](unsigned k) -> const mot<Scalar>& { return k == 0 ? net : *ws.threads.replicas[k - 1]->net; };
+  auto forward_sample = [&](const mot<Scalar>& m, index_t b) {
     const auto& s = batch[static_cast<std::size_t>(b)];
     auto& sb = ws.samples[static_cast<std::size_t>(b)];
     const auto& rec = ws.draws[static_cast<std::size_t>(b)];
@@ -264,14 +317,24 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
       const index_t sv = s.grid.tokens();
       const mot_inputs<Scalar> in{sb.yv, s.grid, t_v, ya, t_a, s.text, s.proprio, &sb.mask_tf};
       nn::ensure_shape(sb.vv_tf, 2 * sv, c.latent_channels);
-      net.forward_teacher_forced(sb.net_tf, in, sb.cond, model_timestep(rec.sigma_cond, cfg.timesteps), sb.vv_tf, va);
+      m.forward_teacher_forced(sb.net_tf, in, sb.cond, model_timestep(rec.sigma_cond, cfg.timesteps), sb.vv_tf, va);
     } else if (s.has_video) {
       const mot_inputs<Scalar> in{sb.yv, s.grid, t_v, ya, t_a, s.text, s.proprio, &sb.mask};
-      net.forward(sb.net, in, sb.vv, va);
+      m.forward(sb.net, in, sb.vv, va);
     } else {
       const mot_inputs<Scalar> in{ws.no_video, video_grid{}, t_v, ya, t_a, s.text, s.proprio, &sb.mask_action};
-      net.forward(sb.net_action, in, ws.no_video, va);
+      m.forward(sb.net_action, in, ws.no_video, va);
     }
+  };
+  {
+    auto work = [&](unsigned k) {
+      if (k > 0) copy_weights<Scalar>(ws.threads, k);
+      for (index_t b = first_of(k); b < first_of(k + 1); ++b) forward_sample(net_of(k), b);
+    };
+    if (nt == 1)
+      work(0);
+    else
+      ws.threads.pool->run(nt, work);
   }
 
   // 4. The action loss and ∂L/∂v̂_a (ws.da), λ_a included.
@@ -296,7 +359,7 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
     if (cfg.lambda_action != 1.0) ws.da *= static_cast<Scalar>(cfg.lambda_action);
   }
 
-  // 5. Per sample: the video loss, the FK term, the backward pass.
+  // 5. Per sample, in sample order on this thread: the video loss and ∂L/∂v̂_v, the FK term.
   bool any_video = false;
   for (index_t b = 0; b < nb; ++b) {
     const auto& s = batch[static_cast<std::size_t>(b)];
@@ -322,26 +385,52 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
                                        ws.ya.middleRows(b * ta, ta), rec.sigma_action, wa, da, inv_b);
     }
     if (cfg.text_gradient) nn::ensure_shape(sb.d_text, s.text.rows(), c.text_dim);
-    auto backward = [&](auto& net_ws, cref<Scalar> dv) {
-      if (cfg.text_gradient)
-        net.backward(net_ws, dv, da, sb.d_text);
-      else
-        net.backward(net_ws, dv, da);
-    };
     if (rec.teacher_forced) {
       // The conditioning branch carries no loss: zero gradient into its output rows.
       const index_t sv = s.grid.tokens();
       nn::ensure_shape(sb.dv_tf, 2 * sv, c.latent_channels);
       sb.dv_tf.topRows(sv) = sb.dv;
       sb.dv_tf.bottomRows(sv).setZero();
-      backward(sb.net_tf, sb.dv_tf);
-    } else if (s.has_video) {
-      backward(sb.net, sb.dv);
-    } else {
-      backward(sb.net_action, ws.no_video);
     }
   }
   if constexpr (is_fk_term<Fk>) fk.consume_targets();
+
+  // 5b. The backward passes: per thread its block, into its copy's gradients (thread 0: the registry's),
+  // then the copies' gradients added into the registry's in the order k = 1, 2, … (per parameter).
+  auto backward_sample = [&](const mot<Scalar>& m, index_t b) {
+    const auto& s = batch[static_cast<std::size_t>(b)];
+    auto& sb = ws.samples[static_cast<std::size_t>(b)];
+    const auto& rec = ws.draws[static_cast<std::size_t>(b)];
+    auto da = ws.da.middleRows(b * ta, ta);
+    auto backward = [&](auto& net_ws, cref<Scalar> dv) {
+      if (cfg.text_gradient)
+        m.backward(net_ws, dv, da, sb.d_text);
+      else
+        m.backward(net_ws, dv, da);
+    };
+    if (rec.teacher_forced)
+      backward(sb.net_tf, sb.dv_tf);
+    else if (s.has_video)
+      backward(sb.net, sb.dv);
+    else
+      backward(sb.net_action, ws.no_video);
+  };
+  if (nt == 1) {
+    for (index_t b = 0; b < nb; ++b) backward_sample(net, b);
+  } else {
+    auto work = [&](unsigned k) {
+      if (k > 0)
+        for (auto* p : ws.threads.replicas[k - 1]->params) p->grad.setZero();
+      for (index_t b = first_of(k); b < first_of(k + 1); ++b) backward_sample(net_of(k), b);
+    };
+    ws.threads.pool->run(nt, work);
+    auto reduce = [&](unsigned k) {
+      const auto& src = ws.threads.source;
+      for (std::size_t i = k; i < src.size(); i += nt)
+        for (unsigned r = 1; r < nt; ++r) src[i]->grad += ws.threads.replicas[r - 1]->params[i]->grad;
+    };
+    ws.threads.pool->run(nt, reduce);
+  }
 
   // 6. Frozen parameters keep a zero gradient; an unused video expert is idle (PyTorch: grad None).
   for (auto* p : net.action_parameters())
