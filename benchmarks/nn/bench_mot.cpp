@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The MoT at the miniature size of issue 4: D_v 256, D_a 128, 4 heads × 32, 4 layers, 147 video
 // tokens (3 latent frames of 7×7), 32 action tokens, 16 text tokens (+1 proprio); text width 256.
-// (1) one training step at batch 16 (forward, backward, AdamW); (2) a 20-step cached action-only
+// (1) one training step at batch 16 (forward, backward, AdamW) at 1 and 2 threads
+// (training_config::threads; the argument; wall time, since the work is on two threads); (2) a 20-step cached action-only
 // Euler denoise at batch 1 (with and without the once-per-observation prefill); (3) the IDM action
 // phase over the whole 3-frame video: 20 joint forwards (the engine before issue 10) against one
 // whole-video prefill + 20 cached steps (the engine now).
@@ -53,18 +54,25 @@ static void BM_mot_training_step_batch16(benchmark::State& state) {
   training_workspace<float> ws;
   const shifted_uniform_sampler sampler(5.0);
   const gaussian_bump_weight weight(5.0);
+  auto tc = training_config::legacy_joint();  // the plain step bench_mot_torch.py mirrors
+  tc.threads = static_cast<unsigned>(state.range(0));
   for (auto _ : state) {
     f.reg.zero_grad();
     const auto loss =
-        mot_training_step(f.net, ws, std::span<const training_sample<float>>(batch), sampler, sampler, weight, g,
-                          training_config::legacy_joint());  // the plain step bench_mot_torch.py mirrors
+        mot_training_step(f.net, ws, std::span<const training_sample<float>>(batch), sampler, sampler, weight, g, tc);
     nn::clip_grad_norm(f.reg, 1.0);
     opt.step(f.reg, 1e-4);
     benchmark::DoNotOptimize(loss.total);
   }
   state.counters["params"] = static_cast<double>(f.reg.numel());
 }
-BENCHMARK(BM_mot_training_step_batch16)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+BENCHMARK(BM_mot_training_step_batch16)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(5.0);
 
 namespace {
 template <bool WithPrefill>

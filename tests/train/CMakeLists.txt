@@ -24,3 +24,7 @@ if(TARGET wbwam_train)
   set_tests_properties(wbwam_train_help PROPERTIES LABELS example
                        PASS_REGULAR_EXPRESSION "--resume.*--set.*--action-dim INT[^=]*=64.*optimizer.lr")
 endif()
+# trainer_options::threads: 1 and 2 threads agree, 2 threads repeat bit for bit (issue 14).
+if(TARGET wbwam::yaml AND TARGET wbwam::json)
+  wbwam_add_test(train_trainer_threads_test SOURCES trainer_threads_test.cpp LIBS wbwam::yaml wbwam::json)
+endif()

@@ -59,8 +59,9 @@ struct training_config {
   /// encoder trained through the step. Off by default (it costs the context MLPs' input gradients).
   bool text_gradient = false;
   /// Threads the step splits the batch over (0: all cores, std::thread::hardware_concurrency(); at
-  /// most one per sample). Thread k takes the contiguous samples [B·k/n, B·(k+1)/n) through their
-  /// forward and backward passes on its own workspaces and its own gradient accumulator; the
+  /// most one per sample). Thread k takes a contiguous block of samples (blocks of about equal
+  /// estimated cost, from the draws: tokens per expert, 2·Sv video tokens when teacher-forced) through
+  /// their forward and backward passes on its own workspaces and its own gradient accumulator; the
   /// accumulators are added into the registry's gradients in the fixed order k = 1, 2, … after the
   /// backward passes. The random draws, the mask strategy, the losses and the FK term stay on the
   /// calling thread in sample order. So the step is bit for bit deterministic for a given seed and
@@ -137,6 +138,7 @@ struct training_workspace {
     std::unique_ptr<fork_join_pool> pool;
     const mot<Scalar>* of = nullptr;          ///< the network the replicas copy
     std::vector<nn::parameter<Scalar>*> source;  ///< its parameters (video, then action)
+    std::vector<index_t> first;                  ///< thread k's samples: [first[k], first[k + 1])
     thread_state() = default;
     thread_state(const thread_state&) {}
     thread_state& operator=(const thread_state& o) {

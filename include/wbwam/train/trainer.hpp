@@ -47,6 +47,10 @@ struct trainer_options {
   std::FILE* progress = stdout;
   /// Window stride over the episodes (1: every start, as the reference).
   index_t window_stride = 1;
+  /// Threads of the training step (model::training_config::threads; 0: all cores). The run is bit
+  /// for bit reproducible for a given thread count; a resumed run matches the uninterrupted one
+  /// when both use the same count.
+  unsigned threads = 0;
 };
 
 /// What one step gave.

@@ -303,7 +303,30 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
   // 3. Forward passes: per thread its contiguous block of samples on its own network copy (k = 0:
   // `net` itself), the copies' weights refreshed first.
   const unsigned nt = prepare_step_threads(net, ws.threads, cfg.threads, batch.size());
-  auto first_of = [&](unsigned k) { return static_cast<index_t>((static_cast<std::size_t>(nb) * k) / nt); };
+  // The split: contiguous blocks of about equal estimated cost (the token-wise products of each
+  // expert: tokens · D · (D + FFN)), a function of the draws alone, so deterministic for a seed.
+  auto& first = ws.threads.first;
+  first.resize(nt + 1);  // the same size every step: no allocation after warm-up
+  {
+    auto cost = [&](index_t b) {
+      const auto& s = batch[static_cast<std::size_t>(b)];
+      const double sv = s.has_video ? static_cast<double>(s.grid.tokens()) : 0.0;
+      const double nv = ws.draws[static_cast<std::size_t>(b)].teacher_forced ? 2 * sv : sv;
+      return nv * static_cast<double>(c.video_dim * (c.video_dim + c.video_ffn)) +
+             static_cast<double>(ta) * static_cast<double>(c.action_dim * (c.action_dim + c.action_ffn));
+    };
+    double total = 0;
+    for (index_t b = 0; b < nb; ++b) total += cost(b);
+    first[0] = 0;
+    double acc = 0;
+    index_t b = 0;
+    for (unsigned k = 1; k < nt; ++k) {  // first[k]: the first sample past k/n of the total cost
+      while (b < nb && acc + 0.5 * cost(b) < total * static_cast<double>(k) / static_cast<double>(nt)) acc += cost(b++);
+      first[k] = b;
+    }
+    first[nt] = nb;
+  }
+  auto first_of = [&](unsigned k) { return first[k]; };
   auto net_of = [&](unsigned k) -> const mot<Scalar>& { return k == 0 ? net : *ws.threads.replicas[k - 1]->net; };
   auto forward_sample = [&](const mot<Scalar>& m, index_t b) {
     const auto& s = batch[static_cast<std::size_t>(b)];

@@ -115,6 +115,7 @@ trainer<Scalar>::trainer(stage_config config, model::mot_config model, std::vect
   net_.init_default(g_init);
   text_enc_.init_default(g_init, options_.text_std);
   rebuild_normalizers();
+  step_config_.threads = options_.threads;  // the multi-core step (issue 14)
 }
 
 template <class Scalar>
