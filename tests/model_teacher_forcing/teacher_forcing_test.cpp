@@ -36,6 +36,7 @@ void expect_off_equals_previous_step() {
   off_explicit.lambda_action = 1.3;
   off_explicit.teacher_forcing.enabled = false;
   off_explicit.teacher_forcing.p_noise_cond = 0.9;  // ignored when off
+  off_explicit.threads = 1;  // the previous step was single-threaded (threads = 1 is it bit for bit)
   training_config legacy_cfg = off_explicit;
   for (std::uint64_t seed : {11u, 12u, 13u}) {
     s.reg.zero_grad();
@@ -70,15 +71,17 @@ void expect_off_equals_previous_step() {
                                                    s.sampler, s.sampler, s.weight, g1);
     const auto ga = s.grads();
     s.reg.zero_grad();
+    auto one_thread = training_config::legacy_joint();
+    one_thread.threads = 1;
     const auto b = mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples), s.sampler,
-                                     s.sampler, s.weight, g2, training_config::legacy_joint());
+                                     s.sampler, s.weight, g2, one_thread);
     EXPECT_EQ(a.total, b.total);
     const auto gb = s.grads();
     for (std::size_t i = 0; i < ga.size(); ++i) EXPECT_TRUE(bit_equal(ga[i], gb[i])) << s.reg[i].name;
     s.reg.zero_grad();
     const auto c = mot_training_step(s.net, s.ws, std::span<const training_sample<Scalar>>(s.samples), s.sampler,
-                                     s.sampler, s.weight, g3, training_config::legacy_joint(),
-                                     linear_path<eigen_backend<Scalar>>{}, reference_masking{});
+                                     s.sampler, s.weight, g3, one_thread, linear_path<eigen_backend<Scalar>>{},
+                                     reference_masking{});
     EXPECT_EQ(a.total, c.total);
     const auto gc = s.grads();
     for (std::size_t i = 0; i < ga.size(); ++i) EXPECT_TRUE(bit_equal(ga[i], gc[i])) << s.reg[i].name;
