@@ -2,7 +2,8 @@
 // The MoT at the miniature size of issue 4: D_v 256, D_a 128, 4 heads × 32, 4 layers, 147 video
 // tokens (3 latent frames of 7×7), 32 action tokens, 16 text tokens (+1 proprio); text width 256.
 // (1) one training step at batch 16 (forward, backward, AdamW) at 1 and 2 threads
-// (training_config::threads; the argument; wall time, since the work is on two threads); (2) a 20-step cached action-only
+// (training_config::threads; the argument; wall time, since the work is on two threads, and the
+// process's CPU time over all threads); (2) a 20-step cached action-only
 // Euler denoise at batch 1 (with and without the once-per-observation prefill); (3) the IDM action
 // phase over the whole 3-frame video: 20 joint forwards (the engine before issue 10) against one
 // whole-video prefill + 20 cached steps (the engine now).
@@ -71,6 +72,7 @@ BENCHMARK(BM_mot_training_step_batch16)
     ->Arg(1)
     ->Arg(2)
     ->UseRealTime()
+    ->MeasureProcessCPUTime()  // CPU: every thread's
     ->Unit(benchmark::kMillisecond)
     ->MinTime(5.0);
 
