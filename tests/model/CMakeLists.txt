@@ -14,3 +14,4 @@ wbwam_add_test(test_model_training_fk_relative SOURCES training_fk_relative_test
 if(TARGET wbwam::json)
   wbwam_add_test(test_model_proprio_tokens SOURCES proprio_tokens_test.cpp LIBS wbwam::json)
 endif()
+wbwam_add_test(test_model_training_threads SOURCES training_threads_test.cpp LIBS wbwam_test_alloc_counter)

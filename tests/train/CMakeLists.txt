@@ -64,3 +64,7 @@ endif()
 if(TARGET wbwam::yaml AND TARGET wbwam::json)
   wbwam_add_test(train_stages_test SOURCES stages_test.cpp LIBS wbwam::yaml wbwam::json)
 endif()
+# trainer_options::threads: 1 and 2 threads agree, 2 threads repeat bit for bit (issue 14).
+if(TARGET wbwam::yaml AND TARGET wbwam::json)
+  wbwam_add_test(train_trainer_threads_test SOURCES trainer_threads_test.cpp LIBS wbwam::yaml wbwam::json)
+endif()

@@ -61,6 +61,10 @@ struct trainer_options {
   /// probe_loss are collectives (every rank calls them, in the same order). Empty: one process, which
   /// refuses to start inside a multi-process launch (check_single_process_launch).
   communicator_ref data_parallel;
+  /// Threads of the training step (model::training_config::threads; 0: all cores). The run is bit
+  /// for bit reproducible for a given thread count; a resumed run matches the uninterrupted one
+  /// when both use the same count.
+  unsigned threads = 0;
 };
 
 /// What one step gave.
