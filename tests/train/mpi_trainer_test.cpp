@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "tiny_episodes.hpp"
 #include "tiny_mot.hpp"
 #include "wbwam/train/mpi_communicator.hpp"
 #include "wbwam/train/trainer.hpp"
@@ -38,27 +39,8 @@ void check(bool ok, const std::string& what) {
 
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-// Three moving episodes of 45 rows (as tests/train/trainer_test.cpp).
-std::vector<data::episode> episodes() {
-  const char* texts[] = {"raise both hands", "wave", "squat"};
-  std::vector<data::episode> out;
-  for (int e = 0; e < 3; ++e) {
-    data::episode ep;
-    ep.name = "tiny/" + std::to_string(e);
-    ep.source = "robot";
-    ep.text = texts[e];
-    ep.fps = 20;
-    ep.rows = data::episode::table::Zero(45, data::row_dim);
-    ep.mask = data::episode::mask_table::Zero(45, data::row_dim);
-    for (index_t t = 0; t < 45; ++t)
-      for (index_t d = 0; d < 72; ++d) {
-        ep.rows(t, d) = static_cast<float>(0.3 * std::sin(0.1 * (e + 1) * double(t) + 0.37 * double(d) + 2 * e));
-        ep.mask(t, d) = 1;
-      }
-    out.push_back(std::move(ep));
-  }
-  return out;
-}
+// tests/train/tiny_episodes.hpp
+std::vector<data::episode> episodes() { return test::tiny_episodes(); }
 
 model::mot_config tiny_model() {
   model::mot_config c = test::tiny_mot_config(96);

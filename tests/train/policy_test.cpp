@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "error_of.hpp"
+#include "tiny_episodes.hpp"
 #include "tiny_mot.hpp"
 #include "wbwam/eval/evaluate.hpp"
 #include "wbwam/train/policy.hpp"
@@ -31,26 +32,9 @@ namespace fs = std::filesystem;
 
 static_assert(eval::SeededChunkPredictor<train::policy<float>>);
 
-// As tests/train/trainer_test.cpp: three 45-row sinusoid episodes on the 72 semantic dims.
+// tests/train/tiny_episodes.hpp, of another phase and amplitude for a second stage.
 std::vector<data::episode> tiny_episodes(double phase = 0.0, double amplitude = 0.3) {
-  const char* texts[] = {"raise both hands", "wave", "squat"};
-  std::vector<data::episode> out;
-  for (int e = 0; e < 3; ++e) {
-    data::episode ep;
-    ep.name = "tiny/" + std::to_string(e);
-    ep.source = "robot";
-    ep.text = texts[e];
-    ep.fps = 20;
-    ep.rows = data::episode::table::Zero(45, data::row_dim);
-    ep.mask = data::episode::mask_table::Zero(45, data::row_dim);
-    for (index_t t = 0; t < 45; ++t)
-      for (index_t d = 0; d < 72; ++d) {
-        ep.rows(t, d) = static_cast<float>(amplitude * std::sin(0.1 * (e + 1) * double(t) + 0.37 * double(d) + 2 * e + phase));
-        ep.mask(t, d) = 1;
-      }
-    out.push_back(std::move(ep));
-  }
-  return out;
+  return test::tiny_episodes({.phase = phase, .amplitude = amplitude});
 }
 
 model::mot_config tiny_model() {

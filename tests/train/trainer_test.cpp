@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "error_of.hpp"
+#include "tiny_episodes.hpp"
 #include "tiny_mot.hpp"
 #include "wbwam/train/trainer.hpp"
 
@@ -24,29 +25,8 @@ using namespace wbwam;
 using wbwam::test::error_of;
 namespace fs = std::filesystem;
 
-// Three short motions of 45 rows: smooth sinusoids on the 72 semantic dims (a different phase and
-// rate per episode and instruction), padding masked. Deterministic. `still`: each episode holds one
-// pose (a different one per instruction), so the chunk is a function of the instruction alone.
-std::vector<data::episode> tiny_episodes(bool still = false) {
-  const char* texts[] = {"raise both hands", "wave", "squat"};
-  std::vector<data::episode> out;
-  for (int e = 0; e < 3; ++e) {
-    data::episode ep;
-    ep.name = "tiny/" + std::to_string(e);
-    ep.source = "robot";
-    ep.text = texts[e];
-    ep.fps = 20;
-    ep.rows = data::episode::table::Zero(45, data::row_dim);
-    ep.mask = data::episode::mask_table::Zero(45, data::row_dim);
-    for (index_t t = 0; t < 45; ++t)
-      for (index_t d = 0; d < 72; ++d) {
-        ep.rows(t, d) = static_cast<float>(0.3 * std::sin((still ? 0.0 : 0.1 * (e + 1)) * double(t) + 0.37 * double(d) + 2 * e));
-        ep.mask(t, d) = 1;
-      }
-    out.push_back(std::move(ep));
-  }
-  return out;
-}
+// tests/train/tiny_episodes.hpp; `still`: one pose per episode, the chunk a function of the instruction.
+std::vector<data::episode> tiny_episodes(bool still = false) { return test::tiny_episodes({.still = still}); }
 
 model::mot_config tiny_model() {
   model::mot_config c = wbwam::test::tiny_mot_config(96);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "tiny_episodes.hpp"
 #include "tiny_mot.hpp"
 #include "wbwam/train/trainer.hpp"
 
@@ -18,27 +19,8 @@ namespace {
 using namespace wbwam;
 namespace fs = std::filesystem;
 
-// Three 45-row episodes of smooth sinusoids on the 72 semantic dims (deterministic).
-std::vector<data::episode> episodes() {
-  const char* texts[] = {"raise both hands", "wave", "squat"};
-  std::vector<data::episode> out;
-  for (int e = 0; e < 3; ++e) {
-    data::episode ep;
-    ep.name = "threads/" + std::to_string(e);
-    ep.source = "robot";
-    ep.text = texts[e];
-    ep.fps = 20;
-    ep.rows = data::episode::table::Zero(45, data::row_dim);
-    ep.mask = data::episode::mask_table::Zero(45, data::row_dim);
-    for (index_t t = 0; t < 45; ++t)
-      for (index_t d = 0; d < 72; ++d) {
-        ep.rows(t, d) = static_cast<float>(0.3 * std::sin(0.1 * (e + 1) * double(t) + 0.37 * double(d) + 2 * e));
-        ep.mask(t, d) = 1;
-      }
-    out.push_back(std::move(ep));
-  }
-  return out;
-}
+// tests/train/tiny_episodes.hpp
+std::vector<data::episode> episodes() { return test::tiny_episodes({.prefix = "threads/"}); }
 
 struct run_result {
   std::vector<train::step_result> steps;
