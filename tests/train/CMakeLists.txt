@@ -7,7 +7,7 @@ endif()
 wbwam_add_test(train_log_test SOURCES log_test.cpp)
 if(TARGET wbwam::yaml AND TARGET wbwam::json)
   wbwam_add_test(train_trainer_test SOURCES trainer_test.cpp LIBS wbwam::yaml wbwam::json)
-  wbwam_add_test(train_policy_test SOURCES policy_test.cpp LIBS wbwam::yaml wbwam::json)
+  wbwam_add_test(train_policy_test SOURCES policy_test.cpp LIBS wbwam::yaml wbwam::json wbwam_test_alloc_counter)
 endif()
 # The command (examples/wbwam_train): a few steps on the shipped clips, a resume to the end, --help.
 if(TARGET wbwam_train)

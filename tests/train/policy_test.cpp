@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "error_of.hpp"
 #include "tiny_mot.hpp"
 #include "wbwam/eval/evaluate.hpp"
@@ -249,6 +250,14 @@ TEST_P(PolicyHandAssembly, EqualsThePiecesRunByHand) {
     const Eigen::RowVectorXd prev = state;
     const eval::observation o{prev, state, episodes[std::size_t(e)].text, 0};
     EXPECT_EQ(p(o, seed), got);
+  }
+  // After the first call with a text, the chunk& call with that text allocates nothing.
+  {
+    const Eigen::RowVectorXd s = episodes[1].rows.row(7).cast<double>();
+    Eigen::MatrixXd c;
+    p.predict(s, "wave", 3, c);
+    const long n = wbwam::test::allocations_during([&] { p.predict(s, "wave", 4, c); });
+    EXPECT_EQ(n, 0) << rep;
   }
   // Another seed, another chunk.
   const Eigen::RowVectorXd s0 = episodes[0].rows.row(5).cast<double>();
