@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
-# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror) under
-# AddressSanitizer + UBSan, and the libFuzzer targets for a short time each; each stage's start time
-# and the total are printed.
+# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror), one g++ run
+# under AddressSanitizer + UBSan, and the libFuzzer targets for a short time each.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -17,19 +16,21 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_BENCHMARKS=ON $laun
 cmake --build build -j"$jobs"
 (cd build && ctest -j"$jobs" --output-on-failure)
 
-# Both compilers with -Werror, and the sanitizers, in two builds rather than three: clang++ builds
-# and runs the whole suite under AddressSanitizer + UBSan (one full build fewer than a clang++
-# Release build plus a g++ sanitizer build; docs/build.md "CI time").
-stage "clang++ AddressSanitizer + UBSan"
+stage "clang++ Release"
+cmake -S . -B build-clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release $launcher >/dev/null
+cmake --build build-clang -j"$jobs"
+(cd build-clang && ctest -j"$jobs" --output-on-failure -LE packaging)
+
+stage "g++ AddressSanitizer + UBSan"
 san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-# -g1 (line tables: enough for the sanitizers' stack traces); the kinematics tests at -O0 (see
-# WBWAM_KINEMATICS_TESTS_O0: the fully unrolled FK kernels cost minutes per translation unit at -O1).
-cmake -S . -B build-asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="" \
-  -DCMAKE_CXX_FLAGS="-O1 -g1 $san" -DCMAKE_EXE_LINKER_FLAGS="$san" -DWBWAM_KINEMATICS_TESTS_O0=ON $launcher >/dev/null
+# -g1 (line tables: enough for the sanitizers' stack traces, without var-tracking's second pass over
+# the unrolled kernels); the kinematics tests at -O0 (see WBWAM_KINEMATICS_TESTS_O0).
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="" -DCMAKE_CXX_FLAGS="-O1 -g1 $san" \
+  -DCMAKE_EXE_LINKER_FLAGS="$san" -DWBWAM_KINEMATICS_TESTS_O0=ON $launcher >/dev/null
 cmake --build build-asan -j"$jobs"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   LSAN_OPTIONS=suppressions="$PWD/../scripts/lsan.supp" \
-  ctest -j"$jobs" --output-on-failure -LE packaging)
+  ctest -j"$jobs" --output-on-failure -LE "packaging|compile_fail")
 
 stage "clang++ libFuzzer"
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_FUZZERS=ON \
