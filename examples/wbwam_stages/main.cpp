@@ -36,6 +36,11 @@ struct options {
   std::string representation = "relative";  // README: measured against the reference's "absolute"
   bool proprio_to_actions = true;
   std::vector<std::string> overrides[3];
+  int first_stage = 1;   // run stages first_stage..3
+  std::string init;      // the checkpoint the first run stage starts from ("" = seeded)
+  unsigned threads = 0;  // training threads (0: all cores)
+  std::string evaluate;  // evaluate this Stage III checkpoint, no training
+  bool fit_check = false;  // evaluate on the training demonstrations instead of the held-out ones
 };
 
 train::stage_config stage_config(const options& o, int s, const char* file) {
@@ -81,6 +86,13 @@ int main(int argc, char** argv) {
   app.add_option("--layers", o.layers, "MoT layers")->check(CLI::Range(1L, 16L));
   app.add_flag("--proprio-to-actions,!--no-proprio-to-actions", o.proprio_to_actions,
                "add Linear(proprio) to every action token (mot_config::proprio_to_actions)");
+  app.add_option("--first-stage", o.first_stage, "run stages N..3 only (with --init: e.g. Stage III from a Stage II checkpoint)")
+      ->check(CLI::Range(1, 3));
+  app.add_option("--init", o.init, "checkpoint the first run stage starts from (trainer::initialize_from; \"\": seeded)");
+  app.add_option("--threads", o.threads, "training threads (0: all cores)");
+  app.add_option("--evaluate", o.evaluate, "evaluate this checkpoint instead of training (\"\": train the stages)");
+  app.add_flag("--fit-check", o.fit_check,
+               "evaluate on the training demonstrations instead of the held-out ones (a fit check; the nearest neighbour then retrieves from the demonstrations it is scored on)");
   app.add_option("--representation", o.representation, "actions.representation of every stage")
       ->check(CLI::IsMember({"absolute", "relative", "relative_with_absolute_vyaw", "absolute_with_relative_vyaw"}));
   CLI11_PARSE(app, argc, argv);
@@ -99,7 +111,7 @@ int main(int argc, char** argv) {
                 suite.pico.size(), suite.pool.size());
     // Held-out and nearest-neighbour windows before the episodes move into the trainers.
     if (o.quick) o.eval_stride = 20;
-    const auto held = eval::demo_windows(suite.robot_held_out, 20, o.eval_stride);
+    const auto held = eval::demo_windows(o.fit_check ? suite.robot_train : suite.robot_held_out, 20, o.eval_stride);
     const auto training = eval::demo_windows(suite.robot_train, data::action_horizon, 1);
 
     // 2. The three stages.
@@ -118,7 +130,11 @@ int main(int argc, char** argv) {
         {"Stage III", stage_config(o, 2, "stage3_posttrain.yaml"), std::move(suite.robot_train),
          (fs::path(o.out) / "stage3").string()}};
     const train::eval_config ec = plans[2].config.eval;
-    const auto stages = train::run_stages<float>(std::move(plans), m);
+    plans.erase(plans.begin(), plans.begin() + (o.first_stage - 1));
+    train::trainer_options to;
+    to.threads = o.threads;
+    const auto stages = o.evaluate.empty() ? train::run_stages<float>(std::move(plans), m, to, o.init)
+                                           : std::vector<train::stage_outcome>{{"(given)", o.evaluate, "", 0, 0, 0}};
     const double train_s = since(t0);
 
     // 3. The evaluation.
@@ -132,15 +148,17 @@ int main(int argc, char** argv) {
     eval::evaluator<> ev(eo);
     const auto table = eval::evaluate_against_baselines(
         ev, held, training, policy, "Stage III policy",
-        "held-out robot demonstrations of the task suite (seeds 1000000+, a window every " +
+        std::string(o.fit_check ? "the training robot demonstrations (a fit check" : "held-out robot demonstrations of the task suite (seeds 1000000+") + ", a window every " +
             std::to_string(o.eval_stride) + " rows)");
+    fs::create_directories(o.out);
     const std::string json = (fs::path(o.out) / "evaluation.json").string();
     eval::write_evaluation_json(json, table);
     std::printf("\n%s\n%s\n", eval::format_table(table).c_str(), eval::format_step_table(table).c_str());
     std::printf("verdict (Stage III, seed 42): %s\n", eval::describe(eval::compare_with_baselines(table, 0)).c_str());
     std::printf("verdict (Stage III, mean of %d chunks): %s\n", ec.samples,
                 eval::describe(eval::compare_with_baselines(table, 1)).c_str());
-    for (const auto& s : stages) std::printf("time: %s %.1f s (%ld steps)\n", s.name.c_str(), s.seconds, s.steps);
+    if (o.evaluate.empty())
+      for (const auto& s : stages) std::printf("time: %s %.1f s (%ld steps)\n", s.name.c_str(), s.seconds, s.steps);
     std::printf("time: training %.1f s, evaluation %.1f s, total %.1f s\n", train_s, since(t_eval), since(t0));
     std::printf("evaluation: %s\n", json.c_str());
   } catch (const wbwam::error& e) {
