@@ -40,7 +40,7 @@ struct options {
   std::string init;      // the checkpoint the first run stage starts from ("" = seeded)
   unsigned threads = 0;  // training threads (0: all cores)
   std::string evaluate;  // evaluate this Stage III checkpoint, no training
-  bool fit_check = false;  // evaluate on the training demonstrations instead of the held-out ones
+  std::string eval_set = "held_out";  // held_out, validation or training
 };
 
 train::stage_config stage_config(const options& o, int s, const char* file) {
@@ -91,8 +91,10 @@ int main(int argc, char** argv) {
   app.add_option("--init", o.init, "checkpoint the first run stage starts from (trainer::initialize_from; \"\": seeded)");
   app.add_option("--threads", o.threads, "training threads (0: all cores)");
   app.add_option("--evaluate", o.evaluate, "evaluate this checkpoint instead of training (\"\": train the stages)");
-  app.add_flag("--fit-check", o.fit_check,
-               "evaluate on the training demonstrations instead of the held-out ones (a fit check; the nearest neighbour then retrieves from the demonstrations it is scored on)");
+  app.add_option("--eval-set", o.eval_set,
+                 "the demonstrations evaluated: held_out (seeds 1000000+), validation (3 per task, seeds 3000000+: for "
+                 "choosing training settings without looking at the held-out ones) or training (a fit check)")
+      ->check(CLI::IsMember({"held_out", "validation", "training"}));
   app.add_option("--representation", o.representation, "actions.representation of every stage")
       ->check(CLI::IsMember({"absolute", "relative", "relative_with_absolute_vyaw", "absolute_with_relative_vyaw"}));
   CLI11_PARSE(app, argc, argv);
@@ -101,7 +103,9 @@ int main(int argc, char** argv) {
     const auto clips = data::import_g1_clips(o.data);
     const auto hand = data::hand_episode(data::load_hand_csv(o.data + "/hands/wuji_wave.csv"));
     data::task_suite_options so;
+    if (o.eval_set == "validation") so.robot_validation_demos = 3;
     if (o.quick) so.robot_train_demos = 2, so.robot_held_out_demos = 1, so.pico_demos = 4;
+    if (o.quick && o.eval_set == "validation") so.robot_validation_demos = 1;
     data::task_suite suite = data::make_task_suite(clips, hand, so);
     std::printf("task suite: %zu tasks; %zu robot demos for training (seeds 0..%ld), %zu held out (seeds %llu..%llu), "
                 "%zu PICO demos; Stage I pool of %zu episodes\n",
@@ -111,7 +115,10 @@ int main(int argc, char** argv) {
                 suite.pico.size(), suite.pool.size());
     // Held-out and nearest-neighbour windows before the episodes move into the trainers.
     if (o.quick) o.eval_stride = 20;
-    const auto held = eval::demo_windows(o.fit_check ? suite.robot_train : suite.robot_held_out, 20, o.eval_stride);
+    const auto& evaluated = o.eval_set == "training"     ? suite.robot_train
+                            : o.eval_set == "validation" ? suite.robot_validation
+                                                         : suite.robot_held_out;
+    const auto held = eval::demo_windows(evaluated, 20, o.eval_stride);
     const auto training = eval::demo_windows(suite.robot_train, data::action_horizon, 1);
 
     // 2. The three stages.
@@ -148,7 +155,10 @@ int main(int argc, char** argv) {
     eval::evaluator<> ev(eo);
     const auto table = eval::evaluate_against_baselines(
         ev, held, training, policy, "Stage III policy",
-        std::string(o.fit_check ? "the training robot demonstrations (a fit check" : "held-out robot demonstrations of the task suite (seeds 1000000+") + ", a window every " +
+        std::string(o.eval_set == "training"     ? "the training robot demonstrations (a fit check"
+                    : o.eval_set == "validation" ? "validation robot demonstrations of the task suite (seeds 3000000+"
+                                                 : "held-out robot demonstrations of the task suite (seeds 1000000+") +
+            ", a window every " +
             std::to_string(o.eval_stride) + " rows)");
     fs::create_directories(o.out);
     const std::string json = (fs::path(o.out) / "evaluation.json").string();

@@ -335,8 +335,10 @@ TEST(TaskSuiteDemos, PicoOffsetsAsDocumented) {
 TEST(TaskSuite, SeedsDisjointAndCounts) {
   task_suite_options o;
   o.pico_demos = 10;
+  o.robot_validation_demos = 2;
   const auto s = make_task_suite(clips(), hand(), o);
   EXPECT_EQ(s.primitives.size(), 8u);
+  EXPECT_EQ(s.robot_validation.size(), 8u * 2);
   EXPECT_EQ(s.robot_train.size(), 8u * 6);
   EXPECT_EQ(s.robot_held_out.size(), 8u * 3);
   EXPECT_EQ(s.pico.size(), 8u * 10);
@@ -356,8 +358,21 @@ TEST(TaskSuite, SeedsDisjointAndCounts) {
   }
   for (const auto& e : s.pico) {
     EXPECT_GE(seed_of(e), task_suite_seeds::pico);
+    EXPECT_LT(seed_of(e), task_suite_seeds::robot_validation);
     EXPECT_TRUE(names.insert(e.name).second);
   }
+  for (const auto& e : s.robot_validation) {
+    EXPECT_GE(seed_of(e), task_suite_seeds::robot_validation);
+    EXPECT_EQ(e.source, s.robot_train.front().source);
+    EXPECT_TRUE(names.insert(e.name).second);
+  }
+  // The validation demonstrations are new variations too (none equals a training or held-out one).
+  for (const auto& v : s.robot_validation)
+    for (const auto* set : {&s.robot_train, &s.robot_held_out})
+      for (const auto& t : *set)
+        if (v.text == t.text && v.rows.rows() == t.rows.rows()) {
+          EXPECT_GT((v.rows - t.rows).cwiseAbs().maxCoeff(), 1e-3);
+        }
   for (auto x : held_seeds) EXPECT_EQ(train_seeds.count(x), 0u);
   // No held-out demonstration equals a training one.
   for (const auto& h : s.robot_held_out)

@@ -8,7 +8,7 @@ if(TARGET wbwam_stages)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_quick.cmake)
   set_tests_properties(wbwam_stages_quick PROPERTIES LABELS example TIMEOUT 600 FIXTURES_SETUP wbwam_stages_quick_run)
   # Stage III alone from the quick run's Stage II checkpoint, and the evaluation of its Stage III
-  # checkpoint on the training demonstrations (--evaluate --fit-check), without training.
+  # checkpoint on the training and the validation demonstrations (--evaluate --eval-set), without training.
   set(_quick ${CMAKE_CURRENT_BINARY_DIR}/quick_out)
   add_test(NAME wbwam_stages_stage3_from_checkpoint
            COMMAND $<TARGET_FILE:wbwam_stages> --quick --first-stage 3 --init ${_quick}/stage2/checkpoint_00000006.safetensors
@@ -16,10 +16,15 @@ if(TARGET wbwam_stages)
   set_tests_properties(wbwam_stages_stage3_from_checkpoint PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_stages_quick_run
                        PASS_REGULAR_EXPRESSION "time: Stage III [^\n]*\\(6 steps\\).*evaluation: ")
   add_test(NAME wbwam_stages_evaluate_fit_check
-           COMMAND $<TARGET_FILE:wbwam_stages> --quick --evaluate ${_quick}/stage3/checkpoint_00000006.safetensors --fit-check
+           COMMAND $<TARGET_FILE:wbwam_stages> --quick --evaluate ${_quick}/stage3/checkpoint_00000006.safetensors --eval-set training
                    --out ${CMAKE_CURRENT_BINARY_DIR}/fit_out)
   set_tests_properties(wbwam_stages_evaluate_fit_check PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_stages_quick_run
                        PASS_REGULAR_EXPRESSION "the training robot demonstrations \\(a fit check.*evaluation: ")
+  add_test(NAME wbwam_stages_evaluate_validation
+           COMMAND $<TARGET_FILE:wbwam_stages> --quick --evaluate ${_quick}/stage3/checkpoint_00000006.safetensors --eval-set validation
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/validation_out)
+  set_tests_properties(wbwam_stages_evaluate_validation PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_stages_quick_run
+                       PASS_REGULAR_EXPRESSION "validation robot demonstrations of the task suite \\(seeds 3000000\\+.*evaluation: ")
   add_test(NAME wbwam_stages_bad_init
            COMMAND $<TARGET_FILE:wbwam_stages> --quick --first-stage 3 --init ${CMAKE_CURRENT_BINARY_DIR}/no_such.safetensors
                    --out ${CMAKE_CURRENT_BINARY_DIR}/bad_init_out)

@@ -230,15 +230,20 @@ inline episode pico_demo(const motion_primitive& p, std::uint64_t seed, const de
 // ---------------------------------------------------------------------------------------------
 
 /// Disjoint seed ranges: robot training demos robot_train + [0, n), held-out robot demos
-/// robot_held_out + [0, n), PICO demos pico + [0, n) (each n < 10⁶, checked).
+/// robot_held_out + [0, n), PICO demos pico + [0, n), validation robot demos robot_validation +
+/// [0, n) (each n < 10⁶, checked).
 struct task_suite_seeds {
-  static constexpr std::uint64_t robot_train = 0, robot_held_out = 1'000'000, pico = 2'000'000, span = 1'000'000;
+  static constexpr std::uint64_t robot_train = 0, robot_held_out = 1'000'000, pico = 2'000'000,
+                                 robot_validation = 3'000'000, span = 1'000'000;
 };
 
 struct task_suite_options {
   index_t robot_train_demos = 6;     ///< per task
   index_t robot_held_out_demos = 3;  ///< per task
   index_t pico_demos = 48;           ///< per task (8× the robot training demos)
+  /// per task: robot demos for choosing training settings (learning rate, steps) without looking at
+  /// the held-out ones; 0 by default
+  index_t robot_validation_demos = 0;
   demo_variation_options variation;
   pico_retargeting pico;
 };
@@ -246,6 +251,7 @@ struct task_suite_options {
 struct task_suite {
   std::vector<motion_primitive> primitives;
   std::vector<episode> robot_train, robot_held_out, pico;  ///< task by task, seed by seed
+  std::vector<episode> robot_validation;                   ///< task by task (robot_validation_demos)
   std::vector<episode> pool;                               ///< the Stage I pool (stage1_pool)
 };
 

@@ -293,6 +293,8 @@ inline task_suite make_task_suite(std::span<const episode> clips, const episode&
   WBWAM_CHECK(count_ok(o.robot_held_out_demos) && o.robot_held_out_demos >= 1,
               "task suite: robot_held_out_demos: expected in [1, 10^6), got ", o.robot_held_out_demos);
   WBWAM_CHECK(count_ok(o.pico_demos), "task suite: pico_demos: expected in [0, 10^6), got ", o.pico_demos);
+  WBWAM_CHECK(count_ok(o.robot_validation_demos), "task suite: robot_validation_demos: expected in [0, 10^6), got ",
+              o.robot_validation_demos);
   task_suite s;
   s.primitives = cut_primitives(clips, cuts);
   for (const auto& p : s.primitives) {
@@ -302,6 +304,8 @@ inline task_suite make_task_suite(std::span<const episode> clips, const episode&
       s.robot_held_out.push_back(robot_demo(p, S::robot_held_out + std::uint64_t(i), o.variation));
     for (index_t i = 0; i < o.pico_demos; ++i)
       s.pico.push_back(pico_demo(p, S::pico + std::uint64_t(i), o.variation, o.pico));
+    for (index_t i = 0; i < o.robot_validation_demos; ++i)
+      s.robot_validation.push_back(robot_demo(p, S::robot_validation + std::uint64_t(i), o.variation));
   }
   s.pool = stage1_pool(clips, hand, cuts);
   return s;
