@@ -31,7 +31,8 @@ struct options {
   std::string out = "wbwam_stages_out", data = std::string(WBWAM_DATA_DIR) + "/g1_motions";
   std::string configs = WBWAM_CONFIG_DIR;
   bool quick = false;
-  std::array<long, 3> steps{400, 1200, 2400};  // the presets: 400, 400, 800 (README: measured)
+  std::array<long, 3> steps{400, 1200, 16000};  // the presets: 400, 400, 800 (README: measured)
+  std::string stage3_lr = "3e-3";  // the preset: 1e-3 (README: chosen on the validation split)
   long batch = -1, eval_stride = 4, action_dim = 64, layers = 2;
   std::string representation = "relative";  // README: measured against the reference's "absolute"
   bool proprio_to_actions = true;
@@ -45,13 +46,16 @@ struct options {
 
 train::stage_config stage_config(const options& o, int s, const char* file) {
   train::stage_config c = train::load_stage_config(o.configs + "/" + file);
-  // In order (a later assignment wins): the example's sizes, the Stage I sources without video, the
-  // --quick sizes, the representation, --batch, then --setN.
+  // In order (a later assignment wins): the example's steps, the Stage I sources without video,
+  // Stage III's checkpoint interval, the --quick sizes, the representation, Stage III's lr, --batch,
+  // then --setN.
   std::vector<std::string> set;
   if (o.steps[std::size_t(s)] >= 0) set.push_back("steps=" + std::to_string(o.steps[std::size_t(s)]));
   if (s == 0) set.emplace_back("sources={text_body: 1, hand: 1}");
+  if (s == 2) set.emplace_back("checkpoint_interval=2000");  // 8 checkpoints of the 16 000 steps, not 80
   if (o.quick) set.insert(set.end(), {"steps=6", "batch_size=4", "checkpoint_interval=0", "log_interval=3"});
   set.push_back("actions.representation=" + o.representation);
+  if (s == 2 && !o.stage3_lr.empty()) set.push_back("optimizer.lr=" + o.stage3_lr);
   if (o.batch > 0) set.push_back("batch_size=" + std::to_string(o.batch));
   set.insert(set.end(), o.overrides[s].begin(), o.overrides[s].end());
   train::apply_overrides(c, set);
@@ -77,6 +81,7 @@ int main(int argc, char** argv) {
   app.add_option("--stage1-steps", o.steps[0], "Stage I steps (-1: the preset's, 400)")->check(CLI::Range(-1L, 10000000L));
   app.add_option("--stage2-steps", o.steps[1], "Stage II steps (-1: the preset's, 400)")->check(CLI::Range(-1L, 10000000L));
   app.add_option("--stage3-steps", o.steps[2], "Stage III steps (-1: the preset's, 800)")->check(CLI::Range(-1L, 10000000L));
+  app.add_option("--stage3-lr", o.stage3_lr, "Stage III optimizer.lr (\"\": the preset's, 1e-3)");
   app.add_option("--batch", o.batch, "batch size of every stage (-1: the presets')")->check(CLI::Range(-1L, 4096L));
   app.add_option("--set1", o.overrides[0], "override a Stage I key, key=value (repeatable)");
   app.add_option("--set2", o.overrides[1], "override a Stage II key, key=value (repeatable)");
