@@ -172,6 +172,49 @@ TEST(EvalBaselines, NearestNeighbourIsExactOnATrainingWindow) {
             std::string::npos);
 }
 
+TEST(EvalBaselines, InstructionMeanIsTheMeanRampPerInstruction) {
+  // Ramps from one state a with slopes v_i: the mean future of an instruction is a + (j + 1)·mean(v_i)
+  // (closed form), whatever the order of the windows; a query state b shifts it by b − a.
+  const Eigen::RowVectorXd a = row_of(0.2);
+  std::vector<demo_window> train;
+  Eigen::RowVectorXd v_left = Eigen::RowVectorXd::Zero(row_dim), v_right = v_left;
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::RowVectorXd v = row_of(0.01 * (i + 1), i % 2 ? -0.3 : 0.5);
+    (i % 2 ? v_right : v_left) += v / 5.0;
+    demo_window w = ramp_window(a, v, 0, 40, i % 2 ? "right" : "left");
+    w.previous = w.state;  // windows at an episode's first row
+    train.push_back(std::move(w));
+  }
+  const instruction_mean blind(train);
+  ASSERT_EQ(blind.instructions().size(), 2u);
+  EXPECT_EQ(blind.instructions()[0], "left");
+  EXPECT_EQ(blind.counts()[1], 5u);
+  for (const auto& [text, v] : {std::pair{"left", v_left}, std::pair{"right", v_right}}) {
+    demo_window q = train[0];
+    q.text = text;
+    const Eigen::MatrixXd chunk = blind(observe(q));
+    ASSERT_EQ(chunk.rows(), 32);
+    for (index_t j = 0; j < 32; ++j)
+      EXPECT_LT((chunk.row(j) - (a + double(j + 1) * v)).cwiseAbs().maxCoeff(), 1e-13) << text << " row " << j;
+    const Eigen::RowVectorXd c = Eigen::RowVectorXd::Constant(row_dim, -0.02);
+    q.state += c;
+    q.previous += c;
+    EXPECT_LT(((blind(observe(q)) - chunk).rowwise() - c).cwiseAbs().maxCoeff(), 1e-14);
+  }
+  // With one window per instruction it returns that window's future (exact on a training window).
+  const std::vector<demo_window> one{train[0], train[1]};
+  EXPECT_LT((instruction_mean(one)(observe(train[1])) - train[1].future.topRows(32)).cwiseAbs().maxCoeff(), 1e-15);
+  demo_window asked = train[0];
+  asked.text = "jump";
+  EXPECT_NE(error_of([&] { (void)blind(observe(asked)); }).find("no training window has the instruction 'jump'"),
+            std::string::npos);
+  std::vector<demo_window> none;
+  EXPECT_NE(error_of([&] { instruction_mean m(none); }).find("at least one training window"), std::string::npos);
+  std::vector<demo_window> short_future{ramp_window(a, a, 1, 10, "x")};
+  EXPECT_NE(error_of([&] { instruction_mean m(short_future); }).find("at least 32 future rows, got 10"),
+            std::string::npos);
+}
+
 TEST(EvalBaselines, BadInputIsAnError) {
   std::vector<demo_window> none;
   EXPECT_NE(error_of([&] { nearest_neighbour n(none); }).find("at least one training window"), std::string::npos);

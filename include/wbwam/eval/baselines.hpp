@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The three baselines of the evaluation (docs/eval.md), as ChunkPredictors: hold the pose,
-// constant-velocity extrapolation from the last two observed rows, and nearest-neighbour retrieval
-// from the training windows. All work on whole un-normalized 96-D rows.
+// The baselines of the evaluation (docs/eval.md), as ChunkPredictors: hold the pose,
+// constant-velocity extrapolation from the last two observed rows, nearest-neighbour retrieval
+// from the training windows, and the mean future per instruction (a blind policy that knows only
+// the instruction and the state). All work on whole un-normalized 96-D rows.
 #pragma once
 
 #include <cstddef>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -62,6 +64,29 @@ class nearest_neighbour {
   std::span<const demo_window> training_;
   options opt_;
   Eigen::MatrixXd states_;  ///< [N, 96], row i = training_[i].state
+};
+
+/// The mean recorded future per instruction, re-anchored at the query state:
+/// x̂_{k+j} = x_k + mean_i (f_{i,j} − s_i) over the training windows i with the observation's
+/// instruction. The best a policy that sees only the instruction and the state can do in the
+/// squared error when every window of an instruction starts from the same state (e.g. the vision
+/// reach tasks at row 0: "the mean reach per hand", docs/vision.md). Copies what it needs.
+class instruction_mean {
+ public:
+  /// Throws wbwam::error for no training window, a horizon < 1 or a malformed window.
+  explicit instruction_mean(std::span<const demo_window> training, index_t horizon = 32);
+
+  /// Throws wbwam::error when no training window has the observation's instruction.
+  Eigen::MatrixXd operator()(const observation& o) const;
+  /// The instructions seen in training, in first-seen order, and each one's window count.
+  const std::vector<std::string>& instructions() const { return texts_; }
+  const std::vector<std::size_t>& counts() const { return counts_; }
+
+ private:
+  index_t horizon_;
+  std::vector<std::string> texts_;
+  std::vector<std::size_t> counts_;
+  std::vector<Eigen::MatrixXd> mean_offsets_;  ///< per instruction [H, 96] mean of f − s
 };
 
 }  // namespace wbwam::eval

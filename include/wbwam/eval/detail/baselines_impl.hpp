@@ -63,4 +63,32 @@ inline Eigen::MatrixXd nearest_neighbour::operator()(const observation& o) const
   return chunk;
 }
 
+inline instruction_mean::instruction_mean(std::span<const demo_window> training, index_t horizon)
+    : horizon_(horizon) {
+  WBWAM_CHECK(!training.empty(), "instruction_mean: expected at least one training window, got none");
+  WBWAM_CHECK(horizon >= 1, "instruction_mean: expected a horizon >= 1, got ", horizon);
+  for (std::size_t i = 0; i < training.size(); ++i) {
+    const demo_window& w = training[i];
+    check_window(w, horizon, ::wbwam::detail::concat("instruction_mean: training window ", i));
+    std::size_t k = 0;
+    while (k < texts_.size() && texts_[k] != w.text) ++k;
+    if (k == texts_.size()) {
+      texts_.push_back(w.text);
+      counts_.push_back(0);
+      mean_offsets_.push_back(Eigen::MatrixXd::Zero(horizon, row_dim));
+    }
+    ++counts_[k];
+    mean_offsets_[k] += w.future.topRows(horizon).rowwise() - w.state;
+  }
+  for (std::size_t k = 0; k < texts_.size(); ++k) mean_offsets_[k] /= double(counts_[k]);
+}
+
+inline Eigen::MatrixXd instruction_mean::operator()(const observation& o) const {
+  detail::check_observation(o, horizon_, "instruction_mean");
+  for (std::size_t k = 0; k < texts_.size(); ++k)
+    if (texts_[k] == o.text) return mean_offsets_[k].rowwise() + o.state;
+  ::wbwam::detail::raise(::wbwam::detail::concat("instruction_mean: no training window has the instruction '", o.text,
+                                                 "' (", texts_.size(), " instructions seen in training)"));
+}
+
 }  // namespace wbwam::eval
