@@ -123,4 +123,41 @@ TEST(ReachTask, BadOptionsAndABallOutOfViewAreRefused) {
   }
 }
 
+TEST(ReachTask, BatchesRedrawABallOutsideTheFirstFrame) {
+  // The visibility test against the rendered frame: a visible ball leaves red pixels in frame 0.
+  EXPECT_TRUE(vision::reach_ball_in_first_frame({0.34, 0.16, 0.12}));
+  EXPECT_FALSE(vision::reach_ball_in_first_frame({-0.4, 0.1, 0.1}));
+  // A region reaching far out of the camera's field: the batch redraws, keeping the pcg32 order.
+  vision::reach_task_options o;
+  o.region.upper.y() = 0.9;
+  pcg32 g(3);
+  std::vector<Eigen::Vector3d> visible;
+  int invisible = 0;
+  for (std::size_t i = 0; visible.size() < 6; ++i) {
+    const auto h = visible.size() % 2 == 0 ? vision::reach_hand::left : vision::reach_hand::right;
+    const Eigen::Vector3d b = vision::draw_ball(g, h, o.region);
+    if (vision::reach_ball_in_first_frame(b, o))
+      visible.push_back(b);
+    else
+      ++invisible;
+  }
+  EXPECT_GT(invisible, 0);  // the seed exercises the redraw
+  const auto demos = vision::generate_reach_demos(6, 3, "r", "video_body_hand", o);
+  ASSERT_EQ(demos.size(), 6u);
+  for (std::size_t i = 0; i < demos.size(); ++i) {
+    EXPECT_EQ(demos[i].ball_root, visible[i]) << i;
+    EXPECT_TRUE(demos[i].ball_in_first_frame);
+    EXPECT_GT(red_pixels(demos[i].episode.video.pixels, 0, o.image_size), 0) << i;
+  }
+  // A region wholly behind the robot is refused after a bounded number of draws.
+  o.region.lower = {-0.6, 0.06, 0.02};
+  o.region.upper = {-0.5, 0.26, 0.22};
+  try {
+    vision::generate_reach_demos(1, 3, "r", "video_body_hand", o);
+    ADD_FAILURE();
+  } catch (const wbwam::error& e) {
+    EXPECT_NE(std::string(e.what()).find("no ball of the region inside frame 0"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace

@@ -62,8 +62,15 @@ inline reach_demo generate_reach_demo(reach_hand hand, const Eigen::Vector3d& ba
                                       const std::string& source = "video_body_hand",
                                       const reach_task_options& options = {});
 
-/// n demonstrations with ball positions drawn uniformly in the region (pcg32(seed)), the hand
-/// alternating left, right, … (demonstration i uses hand i mod 2), named `<prefix><i>`.
+/// Whether the centre of a ball at `ball_root` (pelvis frame) projects inside frame 0 of a reach
+/// demonstration (the default standing pose, the head camera of `options.image_size`), as the
+/// generator's check.
+inline bool reach_ball_in_first_frame(const Eigen::Vector3d& ball_root, const reach_task_options& options = {});
+
+/// n demonstrations with ball positions drawn uniformly in the region (pcg32(seed)), redrawn while
+/// the ball's centre would fall outside frame 0 (reach_ball_in_first_frame; a corner of the region
+/// is outside the camera's field), the hand alternating left, right, … (demonstration i uses hand
+/// i mod 2), named `<prefix><i>`. A batch that needed no redraw is the batch of plain uniform draws.
 inline std::vector<reach_demo> generate_reach_demos(std::size_t n, std::uint64_t seed, const std::string& prefix,
                                                     const std::string& source = "video_body_hand",
                                                     const reach_task_options& options = {});

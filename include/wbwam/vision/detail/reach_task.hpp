@@ -61,6 +61,24 @@ inline void check_reach_options(const reach_task_options& o) {
 
 }  // namespace detail
 
+inline bool reach_ball_in_first_frame(const Eigen::Vector3d& ball_root, const reach_task_options& o) {
+  detail::check_reach_options(o);
+  WBWAM_CHECK(ball_root.allFinite(), "reach_ball_in_first_frame: expected a finite ball position");
+  using G1 = robots::g1<double>;
+  const G1 model{};
+  typename G1::data_type data(model);
+  Eigen::Matrix<double, 29, 1> q;
+  for (std::size_t j = 0; j < g1::body_dof; ++j) q(Eigen::Index(j)) = g1::default_pose_sdk[j];
+  const Eigen::Matrix<double, 20, 1> hand = Eigen::Matrix<double, 20, 1>::Zero();
+  data::episode::table row = data::episode::table::Zero(1, data::row_dim);
+  g1::assemble_action(q, Eigen::Vector3d::Zero(), hand, hand, row.row(0));
+  render::head_camera_renderer<G1> cam(model, render::d435_colour_camera(o.image_size, o.image_size));
+  const render::root_pose pose0 = render::window_root_pose(cam, row, 0);
+  const transform<double> X0 = render::world_from_root(pose0);
+  const Eigen::Vector3d ball_world = X0.R * ball_root + X0.p;
+  return render::project(cam.camera(), render::head_camera_pose(model, data, q, pose0), ball_world).in_image;
+}
+
 inline reach_demo generate_reach_demo(reach_hand hand, const Eigen::Vector3d& ball_root, const std::string& name,
                                       const std::string& source, const reach_task_options& o) {
   detail::check_reach_options(o);
@@ -143,7 +161,12 @@ inline std::vector<reach_demo> generate_reach_demos(std::size_t n, std::uint64_t
   out.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     const reach_hand h = i % 2 == 0 ? reach_hand::left : reach_hand::right;
-    const Eigen::Vector3d b = draw_ball(g, h, o.region);
+    Eigen::Vector3d b = draw_ball(g, h, o.region);
+    for (int tries = 1; !reach_ball_in_first_frame(b, o); ++tries) {
+      WBWAM_CHECK(tries < 1000, "generate_reach_demos: demonstration ", i, ": no ball of the region inside frame 0 in ",
+                  tries, " draws (check reach_task_options::region)");
+      b = draw_ball(g, h, o.region);
+    }
     out.push_back(generate_reach_demo(h, b, prefix + std::to_string(i), source, o));
   }
   return out;
