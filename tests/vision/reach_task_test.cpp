@@ -123,6 +123,25 @@ TEST(ReachTask, BadOptionsAndABallOutOfViewAreRefused) {
   }
 }
 
+TEST(ReachTask, ReachDistanceScoresARowByForwardKinematics) {
+  const auto d = vision::generate_reach_demo(vision::reach_hand::right, {0.34, -0.16, 0.12}, "r0");
+  // The recorded last row touches the ball (the generator's own distance, from its joint vector).
+  const index_t last = d.episode.rows.rows() - 1;
+  EXPECT_NEAR(vision::reach_distance(d, d.episode.rows.row(last).cast<double>()), d.final_distance, 1e-4);
+  EXPECT_LT(vision::reach_distance(d, d.episode.rows.row(last).cast<double>()), 1e-3);
+  // Row 0 is the default pose: the distance is |p0 − ball| with p0 the hand frame's FK (closed path).
+  G1 m;
+  G1::data_type fk(m);
+  Eigen::Matrix<double, 29, 1> q;
+  for (std::size_t j = 0; j < g1::body_dof; ++j) q(Eigen::Index(j)) = g1::default_pose_sdk[j];
+  forward_kinematics(m, fk, q);
+  const Eigen::Vector3d p0 = frame_pose(m, fk, m.frame_id("right_rubber_hand")).p;
+  EXPECT_NEAR(vision::reach_distance(d, d.episode.rows.row(0).cast<double>()), (p0 - d.ball_root).norm(), 1e-5);
+  Eigen::RowVectorXd bad = d.episode.rows.row(0).cast<double>();
+  bad(3) = std::nan("");
+  EXPECT_THROW((void)vision::reach_distance(d, bad), wbwam::error);
+}
+
 TEST(ReachTask, BatchesRedrawABallOutsideTheFirstFrame) {
   // The visibility test against the rendered frame: a visible ball leaves red pixels in frame 0.
   EXPECT_TRUE(vision::reach_ball_in_first_frame({0.34, 0.16, 0.12}));

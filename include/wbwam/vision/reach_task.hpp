@@ -62,6 +62,13 @@ inline reach_demo generate_reach_demo(reach_hand hand, const Eigen::Vector3d& ba
                                       const std::string& source = "video_body_hand",
                                       const reach_task_options& options = {});
 
+/// The score of the vision reach evaluation (docs/vision.md "Evaluation"): the distance [m] from
+/// the touching hand's frame (reach_frame) to the ball centre when the body is at `row` (an
+/// un-normalized g1_wuji row, e.g. a chunk's last row; body joints through
+/// g1::body_sdk_from_action, forward kinematics in the pelvis frame). Throws wbwam::error for a row
+/// of fewer than 29 body dims or a non-finite body joint.
+inline double reach_distance(const reach_demo& demo, const Eigen::Ref<const Eigen::RowVectorXd>& row);
+
 /// Whether the centre of a ball at `ball_root` (pelvis frame) projects inside frame 0 of a reach
 /// demonstration (the default standing pose, the head camera of `options.image_size`), as the
 /// generator's check.

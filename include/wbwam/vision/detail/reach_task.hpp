@@ -61,6 +61,17 @@ inline void check_reach_options(const reach_task_options& o) {
 
 }  // namespace detail
 
+inline double reach_distance(const reach_demo& demo, const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+  using G1 = robots::g1<double>;
+  const G1 model{};
+  typename G1::data_type data(model);
+  Eigen::Matrix<double, 29, 1> q;
+  g1::body_sdk_from_action(row, q);
+  WBWAM_CHECK(q.allFinite(), "reach_distance: episode '", demo.episode.name, "': expected finite body joints in the row");
+  forward_kinematics(model, data, q);
+  return (frame_pose(model, data, model.frame_id(reach_frame(demo.hand))).p - demo.ball_root).norm();
+}
+
 inline bool reach_ball_in_first_frame(const Eigen::Vector3d& ball_root, const reach_task_options& o) {
   detail::check_reach_options(o);
   WBWAM_CHECK(ball_root.allFinite(), "reach_ball_in_first_frame: expected a finite ball position");
