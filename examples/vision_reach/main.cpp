@@ -1,30 +1,40 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The vision reach tasks end to end (docs/vision.md "Training and evaluation"):
 //   1. demonstrations of "touch the red ball with the left / right hand" (vision/reach_task.hpp):
-//      video + body + hand (training placements, seed S), video + hand (body and root masked, seed
-//      S + 1), and the shipped G1 clips as text + body — the Stage I mixture 3 : 1 : 1;
-//   2. one Stage I run of the trainer with the frozen patch encoder (trainer_options::video_encoder);
+//      video + body + hand (training placements, seed S); with a Stage I also video + hand (body and
+//      root masked, seed S + 1) and the shipped G1 clips as text + body — the 3 : 1 : 1 mixture;
+//   2. optionally `pretrain` Stage I steps on that mixture, then the reach post-training stage
+//      (`post` steps, the posttrain preset with its FK term) on the video + body + hand reach
+//      demonstrations alone, started from the Stage I weights (trainer::initialize_from) when there
+//      was a Stage I, with the frozen patch encoder (trainer_options::video_encoder);
 //   3. on held-out placements (seed S + 1000), one window per placement at row 0 (the ball visible in
 //      frame 0, the reach ends at row 28 < 32): the chunk of each inference mode — first_frame (the
 //      deployment default), no_video (text + proprio only), idm — and the distance of the touching
-//      hand's frame to the ball at the chunk's last row; success at 50 mm; written to
-//      <out>/evaluation.json ("reach" section) and printed;
-//   4. rollout strips (video_rollout mode) for a few held-out windows: the truth's 3 latent frames
-//      decoded (top) above the predicted ones (bottom), <out>/rollout_<i>.png, with the latent MSE
-//      and PSNR of the decoded frames against copying the first frame.
-// Usage: vision_reach [out_dir] [steps] [train_demos] [held_out] [seed] [latent_channels] [video|novideo]
-// (latent_channels 192 = 8·8·3: the 8 × 8 patch encoder is lossless; "novideo" trains without frames:
-// a text + proprio policy, evaluated in no_video mode only).
+//      hand's frame to the ball at the chunk's last row (vision::reach_distance); success at 50 mm;
+//      beside the demonstration itself and two blind baselines from the training placements
+//      (eval::instruction_mean: the mean reach per hand; eval::nearest_neighbour by instruction);
+//      written to <out>/evaluation.json ("reach" section) and printed;
+//   4. rollout strips (video_rollout mode) for a few held-out windows: the rendered frames 0, 4, 8
+//      (top), the truth's 3 latent frames decoded (middle) and the predicted ones (bottom),
+//      <out>/rollout_<i>.png, with the latent MSE and PSNR of the decoded frames against copying the
+//      first frame.
+// Usage: vision_reach [out_dir] [key=value ...], keys (defaults: the documented preset)
+//   pretrain=0 post=10000 demos=1024 held=40 seed=1 latent=48 width=64 threads=1 stride=4 batch=16
+//   lr=1e-3 video=1
+// (latent 192 = 8·8·3: the 8 × 8 patch encoder is lossless; video=0 trains without frames: a text +
+// proprio policy, evaluated in no_video mode only).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "wbwam/data/importers.hpp"
+#include "wbwam/eval/baselines.hpp"
 #include "wbwam/eval/evaluation_json.hpp"
 #include "wbwam/io/png.hpp"
 #include "wbwam/model/inference.hpp"
@@ -45,46 +55,69 @@ double psnr(const mat& a, const mat& b) {  // frames in [−1, 1]: peak-to-peak 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string out = argc > 1 ? argv[1] : "vision_reach_out";
-  const long steps = argc > 2 ? std::atol(argv[2]) : 1500;
-  const std::size_t n_train = argc > 3 ? std::size_t(std::atol(argv[3])) : 96;
-  const std::size_t n_held = argc > 4 ? std::size_t(std::atol(argv[4])) : 40;
-  const std::uint64_t seed = argc > 5 ? std::strtoull(argv[5], nullptr, 10) : 1;
-  const long latent = argc > 6 ? std::atol(argv[6]) : 192;
-  const bool use_video = !(argc > 7 && std::string(argv[7]) == "novideo");
+  // key=value arguments after the output directory (defaults: the documented preset).
+  std::string out = "vision_reach_out";
+  long pre_steps = 0, post_steps = 10000, latent = 48, width = 64, threads = 1, stride = 4, batch = 16;
+  std::size_t n_train = 1024, n_held = 40;
+  std::uint64_t seed = 1;
+  double lr = 1e-3;
+  bool use_video = true;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto eq = a.find('=');
+    if (eq == std::string::npos) {
+      if (i == 1) { out = a; continue; }
+      std::fprintf(stderr, "vision_reach: expected key=value, got '%s'\n", a.c_str());
+      return 2;
+    }
+    const std::string k = a.substr(0, eq), v = a.substr(eq + 1);
+    if (k == "pretrain") pre_steps = std::atol(v.c_str());
+    else if (k == "post") post_steps = std::atol(v.c_str());
+    else if (k == "demos") n_train = std::size_t(std::atol(v.c_str()));
+    else if (k == "held") n_held = std::size_t(std::atol(v.c_str()));
+    else if (k == "seed") seed = std::strtoull(v.c_str(), nullptr, 10);
+    else if (k == "latent") latent = std::atol(v.c_str());
+    else if (k == "width") width = std::atol(v.c_str());
+    else if (k == "threads") threads = std::atol(v.c_str());
+    else if (k == "stride") stride = std::atol(v.c_str());
+    else if (k == "batch") batch = std::atol(v.c_str());
+    else if (k == "lr") lr = std::atof(v.c_str());
+    else if (k == "video") use_video = v != "0";
+    else {
+      std::fprintf(stderr, "vision_reach: unknown key '%s' (expected pretrain, post, demos, held, seed, latent, width, "
+                   "threads, stride, batch, lr, video)\n", k.c_str());
+      return 2;
+    }
+  }
   try {
     std::filesystem::create_directories(out);
     const auto t0 = std::chrono::steady_clock::now();
     // 1. Data.
     vision::reach_task_options ro;
     const auto train_demos = vision::generate_reach_demos(n_train, seed, "reach/", "video_body_hand", ro);
-    const auto hand_demos = vision::generate_reach_demos(n_train / 3, seed + 1, "reach_hand/", "video_hand", ro);
+    const auto hand_demos = vision::generate_reach_demos(pre_steps > 0 ? n_train / 3 : 0, seed + 1, "reach_hand/", "video_hand", ro);
     const auto held = vision::generate_reach_demos(n_held, seed + 1000, "held/", "video_body_hand", ro);
     std::vector<data::episode> episodes;
     for (const auto& d : train_demos) episodes.push_back(d.episode);
     for (const auto& d : hand_demos) episodes.push_back(d.episode);
-    for (auto& e : data::import_g1_clips(std::string(WBWAM_DATA_DIR) + "/g1_motions")) episodes.push_back(std::move(e));
+    if (pre_steps > 0)
+      for (auto& e : data::import_g1_clips(std::string(WBWAM_DATA_DIR) + "/g1_motions")) episodes.push_back(std::move(e));
     const double gen_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("data: %zu video_body_hand + %zu video_hand reach demos, %zu text_body clips (%.1f s); %zu held out\n",
                 train_demos.size(), hand_demos.size(), episodes.size() - train_demos.size() - hand_demos.size(),
                 gen_s, held.size());
 
-    // 2. Stage I training with video.
-    train::stage_config cfg = train::reference_stage_config(train::stage_kind::pretrain);  // 3:1:1 sources
-    cfg.steps = steps;
-    cfg.batch_size = 16;
-    cfg.seed = seed;
-    cfg.checkpoint_interval = 0;
-    cfg.log_interval = std::max(1L, steps / 10);
-    cfg.optimizer.lr = 1e-3;
+    // 2. Stage I (the 3 : 1 : 1 mixture, `pretrain` steps, optional), then the reach post-training
+    //    stage (`post` steps) on the video + body + hand reach demonstrations alone, started from the
+    //    Stage I weights (trainer::initialize_from) when there was a Stage I.
     model::mot_config m = model::mot_config_for<g1_wuji_layout>();
-    m.video_dim = 64;
-    m.video_ffn = 128;
-    m.action_dim = 64;
-    m.action_ffn = 128;
+    m.video_dim = width;
+    m.video_ffn = 2 * width;
+    m.action_dim = width;
+    m.action_ffn = 2 * width;
     m.layers = 2;
     m.heads = 4;
-    m.head_dim = 16;
+    m.head_dim = width / 4;
     m.text_dim = 32;
     m.freq_dim = 64;
     m.latent_channels = latent;
@@ -93,22 +126,57 @@ int main(int argc, char** argv) {
     pc.patch = 8;
     pc.latent_channels = m.latent_channels;
     train::trainer_options opt;
-    opt.window_stride = 4;  // frames at one per 4 rows
+    opt.window_stride = stride;  // a multiple of the frames' one per 4 rows
     if (use_video) opt.video_encoder = pc;
     opt.tokenizer = model::hashing_tokenizer{512, 8};
-    train::trainer<Scalar> t(cfg, m, episodes, out + "/train", opt);
+    opt.threads = unsigned(threads);
+    std::string init_checkpoint;
+    double pre_s = 0;
+    if (pre_steps > 0) {
+      train::stage_config cfg = train::reference_stage_config(train::stage_kind::pretrain);  // 3:1:1 sources
+      cfg.steps = pre_steps;
+      cfg.batch_size = int(batch);
+      cfg.seed = seed;
+      cfg.checkpoint_interval = 0;
+      cfg.log_interval = std::max(1L, pre_steps / 10);
+      cfg.optimizer.lr = lr;
+      train::trainer<Scalar> t1(cfg, m, episodes, out + "/stage1", opt);
+      const auto ts = std::chrono::steady_clock::now();
+      t1.run(pre_steps);
+      pre_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+      init_checkpoint = t1.checkpoint_path(pre_steps);
+      std::printf("stage I: %ld steps in %.1f s (%.1f ms/step)\n", pre_steps, pre_s, 1000.0 * pre_s / double(pre_steps));
+    }
+    std::vector<data::episode> reach_episodes;
+    for (const auto& d : train_demos) reach_episodes.push_back(d.episode);
+    train::stage_config pcfg = train::reference_stage_config(train::stage_kind::posttrain);  // FK term on
+    pcfg.sources = {{"video_body_hand", 1.0}};
+    pcfg.steps = post_steps;
+    pcfg.batch_size = int(batch);
+    pcfg.seed = seed + 100;
+    pcfg.checkpoint_interval = 0;
+    pcfg.log_interval = std::max(1L, post_steps / 20);
+    pcfg.eval.interval = 0;
+    pcfg.optimizer.lr = lr;
+    std::optional<train::trainer<Scalar>> tp;
+    if (init_checkpoint.empty())
+      tp.emplace(pcfg, m, reach_episodes, out + "/reach", opt);
+    else
+      tp.emplace(train::trainer<Scalar>::initialize_from{init_checkpoint}, pcfg, m, reach_episodes, out + "/reach", opt);
+    train::trainer<Scalar>& t = *tp;
     const auto t1 = std::chrono::steady_clock::now();
-    t.run(steps);
+    t.run(post_steps);
     const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-    std::printf("trained %ld steps in %.1f s (%.1f ms/step)\n", steps, train_s, 1000.0 * train_s / double(steps));
+    std::printf("reach post-training: %ld steps in %.1f s (%.1f ms/step); stage I %.1f s\n", post_steps, train_s,
+                1000.0 * train_s / double(std::max(1L, post_steps)), pre_s);
 
     // 3. Held-out evaluation per mode.
     const model::patch_latent_encoder<Scalar> enc(pc);  // the trainer's (same config and seed), also for novideo
     const normalizer action_norm(t.action_stats()), state_norm(t.state_stats());
     std::size_t text_left = 0, text_right = 0;  // training episodes with each instruction
-    for (std::size_t i = 0; i < episodes.size(); ++i) {
-      if (episodes[i].text == vision::reach_instruction(vision::reach_hand::left)) text_left = i;
-      if (episodes[i].text == vision::reach_instruction(vision::reach_hand::right)) text_right = i;
+    for (std::size_t i = 0; i < reach_episodes.size(); ++i) {
+      if (reach_episodes[i].text == vision::reach_instruction(vision::reach_hand::left)) text_left = i;
+      if (reach_episodes[i].text == vision::reach_instruction(vision::reach_hand::right)) text_right = i;
     }
     mat amask = mat::Zero(data::action_horizon, data::row_dim);
     amask.leftCols(index_t(g1_wuji_layout::semantic_dim)).setOnes();
@@ -119,9 +187,6 @@ int main(int argc, char** argv) {
     model::inference_result<Scalar> res;
     const model::video_grid grid = train::window_latent_grid(enc);
     const index_t tpf = enc.tokens_per_frame();
-    using G1 = robots::g1<double>;
-    const G1 g1m{};
-    G1::data_type fk(g1m);
     mat lat(grid.tokens(), m.latent_channels), scratch, proprio(1, data::row_dim);
     const std::vector<std::pair<const char*, model::inference_mode>> modes{
         {"first_frame", model::inference_mode::first_frame},
@@ -133,10 +198,7 @@ int main(int argc, char** argv) {
     const std::string task = "touch the red ball with the left/right hand: hand frame to ball centre at chunk row 32";
     std::vector<double> demo_d;
     for (const auto& d : held) {
-      Eigen::Matrix<double, 29, 1> q;
-      g1::body_sdk_from_action(d.episode.rows.row(32).cast<double>(), q);
-      forward_kinematics(g1m, fk, q);
-      demo_d.push_back((frame_pose(g1m, fk, g1m.frame_id(vision::reach_frame(d.hand))).p - d.ball_root).norm());
+      demo_d.push_back(vision::reach_distance(d, d.episode.rows.row(data::action_horizon).cast<double>()));
     }
     for (const auto& [name, mode] : modes) {
       if (!use_video && mode != model::inference_mode::no_video) continue;
@@ -153,15 +215,39 @@ int main(int argc, char** argv) {
         engine.run(mode, in, iopt, res);
         mat chunk = res.action;
         action_norm.unnormalize(chunk);
-        Eigen::Matrix<double, 29, 1> q;
-        g1::body_sdk_from_action(chunk.row(data::action_horizon - 1).cast<double>(), q);
-        forward_kinematics(g1m, fk, q);
-        dist.push_back((frame_pose(g1m, fk, g1m.frame_id(vision::reach_frame(d.hand))).p - d.ball_root).norm());
+        dist.push_back(vision::reach_distance(d, chunk.row(data::action_horizon - 1).cast<double>()));
       }
       table.reach.push_back(eval::summarize_reach(use_video ? std::string(name) : "no_video (trained without frames)",
                                                   task, dist, 50.0));
     }
     table.reach.push_back(eval::summarize_reach("demonstration", task, demo_d, 50.0));
+    // Blind baselines from the training placements' row-0 windows: the mean reach per hand
+    // (eval::instruction_mean) and the nearest neighbour by instruction and state (all row-0 states
+    // are the default pose, so it returns the first training reach of that hand).
+    std::vector<eval::demo_window> train_windows;
+    for (const auto& d : train_demos) {
+      eval::demo_window w;
+      w.state = d.episode.rows.row(0).cast<double>();
+      w.previous = w.state;
+      w.future = d.episode.rows.middleRows(1, data::action_horizon).cast<double>();
+      w.text = d.episode.text;
+      train_windows.push_back(std::move(w));
+    }
+    const eval::instruction_mean blind_mean(train_windows, data::action_horizon);
+    const eval::nearest_neighbour blind_nn(train_windows);
+    for (int b = 0; b < 2; ++b) {
+      std::vector<double> dist;
+      for (std::size_t i = 0; i < held.size(); ++i) {
+        const auto& d = held[i];
+        const Eigen::RowVectorXd st = d.episode.rows.row(0).cast<double>();
+        const eval::observation o{st, st, d.episode.text, i};
+        const Eigen::MatrixXd chunk = b == 0 ? blind_mean(o) : blind_nn(o);
+        dist.push_back(vision::reach_distance(d, chunk.row(data::action_horizon - 1)));
+      }
+      table.reach.push_back(eval::summarize_reach(b == 0 ? "blind: mean reach per hand (instruction_mean)"
+                                                         : "blind: nearest neighbour by instruction",
+                                                  task, dist, 50.0));
+    }
     eval::write_evaluation_json(out + "/evaluation.json", table);
     std::printf("\n| mode | windows | mean distance [mm] | median [mm] | max [mm] | success (<= 50 mm) |\n|---|---|---|---|---|---|\n");
     for (const auto& r : table.reach)
@@ -181,7 +267,16 @@ int main(int argc, char** argv) {
       const mat& text = t.text_embedding(d.hand == vision::reach_hand::left ? text_left : text_right);
       engine.run(model::inference_mode::video_rollout, {lat.topRows(tpf), grid, text, proprio, data::action_horizon, &amask},
                  iopt, res);
-      std::vector<std::uint8_t> strip(std::size_t(2 * H * 3 * W * 3), 0);  // 2 rows × 3 frames
+      // 3 rows × 3 columns: the rendered frames 0, 4, 8 (rows 0, 16, 32: the last frame of each
+      // latent frame's group), the truth's latent frames decoded, the predicted ones decoded.
+      std::vector<std::uint8_t> strip(std::size_t(3 * H * 3 * W * 3), 0);
+      const auto& v = d.episode.video;
+      for (index_t f = 0; f < grid.frames; ++f)
+        for (index_t y = 0; y < H; ++y)
+          for (index_t x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c)
+              strip[std::size_t((y * (3 * W) + f * W + x) * 3 + c)] =
+                  v.pixels[std::size_t((((4 * f) * H + y) * W + x) * 3 + c)];
       enc.decode_frame(lat.topRows(tpf), copy_px);
       for (index_t f = 0; f < grid.frames; ++f) {
         enc.decode_frame(lat.middleRows(f * tpf, tpf), truth_px);
@@ -193,18 +288,18 @@ int main(int argc, char** argv) {
           psnr_model += psnr(pred_px, truth_px);
           psnr_copy += psnr(copy_px, truth_px);
         }
-        for (int row = 0; row < 2; ++row) {
-          const mat& src = row == 0 ? truth_px : pred_px;
+        for (int row = 1; row < 3; ++row) {
+          const mat& src = row == 1 ? truth_px : pred_px;
           for (index_t y = 0; y < H; ++y)
             for (index_t x = 0; x < W * 3; ++x) {
-              const double v = std::round(127.5 * (double(src(y, x)) + 1.0));
+              const double px = std::round(127.5 * (double(src(y, x)) + 1.0));
               strip[std::size_t(((row * H + y) * (3 * W)) * 3 + f * W * 3 + x)] =
-                  std::uint8_t(std::clamp(v, 0.0, 255.0));
+                  std::uint8_t(std::clamp(px, 0.0, 255.0));
             }
         }
       }
       const std::string path = out + "/rollout_" + std::to_string(i) + ".png";
-      io::write_png(path, strip, int(3 * W), int(2 * H), 3);
+      io::write_png(path, strip, int(3 * W), int(3 * H), 3);
       std::printf("%s\n", path.c_str());
     }
     const double k = double(std::max<std::size_t>(n_strips, 1) * 2);
