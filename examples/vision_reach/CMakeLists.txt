@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# vision_reach: train on the rendered reach tasks (Stage I mixture) and evaluate first_frame / no_video / idm.
+# vision_reach: train on the rendered reach tasks (optional Stage I mixture, then the reach post-training stage) and
+# evaluate first_frame / no_video / idm beside blind baselines.
 if(TARGET wbwam::yaml AND TARGET wbwam::json)
   add_executable(vision_reach main.cpp)
   target_link_libraries(vision_reach PRIVATE wbwam::wbwam wbwam::yaml wbwam::json)

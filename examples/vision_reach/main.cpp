@@ -303,7 +303,8 @@ int main(int argc, char** argv) {
       std::printf("%s\n", path.c_str());
     }
     const double k = double(std::max<std::size_t>(n_strips, 1) * 2);
-    std::printf("video prediction over %zu held-out windows, latent frames 1-2: latent MSE model %.4f vs copy-first-frame "
+    if (n_strips > 0)
+      std::printf("video prediction over %zu held-out windows, latent frames 1-2: latent MSE model %.4f vs copy-first-frame "
                 "%.4f; PSNR of decoded frames model %.2f dB vs copy %.2f dB\n",
                 n_strips, mse_model / k, mse_copy / k, psnr_model / k, psnr_copy / k);
   } catch (const wbwam::error& e) {
