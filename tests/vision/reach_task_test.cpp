@@ -123,4 +123,60 @@ TEST(ReachTask, BadOptionsAndABallOutOfViewAreRefused) {
   }
 }
 
+TEST(ReachTask, ReachDistanceScoresARowByForwardKinematics) {
+  const auto d = vision::generate_reach_demo(vision::reach_hand::right, {0.34, -0.16, 0.12}, "r0");
+  // The recorded last row touches the ball (the generator's own distance, from its joint vector).
+  const index_t last = d.episode.rows.rows() - 1;
+  EXPECT_NEAR(vision::reach_distance(d, d.episode.rows.row(last).cast<double>()), d.final_distance, 1e-4);
+  EXPECT_LT(vision::reach_distance(d, d.episode.rows.row(last).cast<double>()), 1e-3);
+  // Row 0 is the default pose: the distance is |p0 − ball| with p0 the hand frame's FK (closed path).
+  G1 m;
+  G1::data_type fk(m);
+  Eigen::Matrix<double, 29, 1> q;
+  for (std::size_t j = 0; j < g1::body_dof; ++j) q(Eigen::Index(j)) = g1::default_pose_sdk[j];
+  forward_kinematics(m, fk, q);
+  const Eigen::Vector3d p0 = frame_pose(m, fk, m.frame_id("right_rubber_hand")).p;
+  EXPECT_NEAR(vision::reach_distance(d, d.episode.rows.row(0).cast<double>()), (p0 - d.ball_root).norm(), 1e-5);
+  Eigen::RowVectorXd bad = d.episode.rows.row(0).cast<double>();
+  bad(3) = std::nan("");
+  EXPECT_THROW((void)vision::reach_distance(d, bad), wbwam::error);
+}
+
+TEST(ReachTask, BatchesRedrawABallOutsideTheFirstFrame) {
+  // The visibility test against the rendered frame: a visible ball leaves red pixels in frame 0.
+  EXPECT_TRUE(vision::reach_ball_in_first_frame({0.34, 0.16, 0.12}));
+  EXPECT_FALSE(vision::reach_ball_in_first_frame({-0.4, 0.1, 0.1}));
+  // A region reaching far out of the camera's field: the batch redraws, keeping the pcg32 order.
+  vision::reach_task_options o;
+  o.region.upper.y() = 0.9;
+  pcg32 g(3);
+  std::vector<Eigen::Vector3d> visible;
+  int invisible = 0;
+  for (std::size_t i = 0; visible.size() < 6; ++i) {
+    const auto h = visible.size() % 2 == 0 ? vision::reach_hand::left : vision::reach_hand::right;
+    const Eigen::Vector3d b = vision::draw_ball(g, h, o.region);
+    if (vision::reach_ball_in_first_frame(b, o))
+      visible.push_back(b);
+    else
+      ++invisible;
+  }
+  EXPECT_GT(invisible, 0);  // the seed exercises the redraw
+  const auto demos = vision::generate_reach_demos(6, 3, "r", "video_body_hand", o);
+  ASSERT_EQ(demos.size(), 6u);
+  for (std::size_t i = 0; i < demos.size(); ++i) {
+    EXPECT_EQ(demos[i].ball_root, visible[i]) << i;
+    EXPECT_TRUE(demos[i].ball_in_first_frame);
+    EXPECT_GT(red_pixels(demos[i].episode.video.pixels, 0, o.image_size), 0) << i;
+  }
+  // A region wholly behind the robot is refused after a bounded number of draws.
+  o.region.lower = {-0.6, 0.06, 0.02};
+  o.region.upper = {-0.5, 0.26, 0.22};
+  try {
+    vision::generate_reach_demos(1, 3, "r", "video_body_hand", o);
+    ADD_FAILURE();
+  } catch (const wbwam::error& e) {
+    EXPECT_NE(std::string(e.what()).find("no ball of the region inside frame 0"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace

@@ -62,8 +62,22 @@ inline reach_demo generate_reach_demo(reach_hand hand, const Eigen::Vector3d& ba
                                       const std::string& source = "video_body_hand",
                                       const reach_task_options& options = {});
 
-/// n demonstrations with ball positions drawn uniformly in the region (pcg32(seed)), the hand
-/// alternating left, right, … (demonstration i uses hand i mod 2), named `<prefix><i>`.
+/// The score of the vision reach evaluation (docs/vision.md "Evaluation"): the distance [m] from
+/// the touching hand's frame (reach_frame) to the ball centre when the body is at `row` (an
+/// un-normalized g1_wuji row, e.g. a chunk's last row; body joints through
+/// g1::body_sdk_from_action, forward kinematics in the pelvis frame). Throws wbwam::error for a row
+/// of fewer than 29 body dims or a non-finite body joint.
+inline double reach_distance(const reach_demo& demo, const Eigen::Ref<const Eigen::RowVectorXd>& row);
+
+/// Whether the centre of a ball at `ball_root` (pelvis frame) projects inside frame 0 of a reach
+/// demonstration (the default standing pose, the head camera of `options.image_size`), as the
+/// generator's check.
+inline bool reach_ball_in_first_frame(const Eigen::Vector3d& ball_root, const reach_task_options& options = {});
+
+/// n demonstrations with ball positions drawn uniformly in the region (pcg32(seed)), redrawn while
+/// the ball's centre would fall outside frame 0 (reach_ball_in_first_frame; a corner of the region
+/// is outside the camera's field), the hand alternating left, right, … (demonstration i uses hand
+/// i mod 2), named `<prefix><i>`. A batch that needed no redraw is the batch of plain uniform draws.
 inline std::vector<reach_demo> generate_reach_demos(std::size_t n, std::uint64_t seed, const std::string& prefix,
                                                     const std::string& source = "video_body_hand",
                                                     const reach_task_options& options = {});
