@@ -94,17 +94,7 @@ int main(int argc, char** argv) {
     }
     std::printf("%s: %zu training episodes; %zu held-out windows, %zu seen windows; %ld steps\n", bench.c_str(),
                 train_eps.size(), held.size(), seen.size(), steps);
-    model::mot_config m = model::mot_config_for<g1_wuji_layout>();
-    m.video_dim = 16;
-    m.video_ffn = 32;
-    m.latent_channels = 4;
-    m.action_dim = 64;
-    m.action_ffn = 256;
-    m.layers = 2;
-    m.heads = 2;
-    m.head_dim = 16;
-    m.text_dim = 64;
-    m.freq_dim = 64;
+    const model::mot_config m = model::miniature_action_config<g1_wuji_layout>();
     eval::evaluation_options eo;
     eo.samples = 1;
     eval::evaluator<> ev(eo);

@@ -127,10 +127,8 @@ int main(int argc, char** argv) {
     const auto training = eval::demo_windows(suite.robot_train, data::action_horizon, 1);
 
     // 2. The three stages.
-    model::mot_config m = model::mot_config_for<g1_wuji_layout>();
-    m.video_dim = 16, m.video_ffn = 32, m.latent_channels = 4;  // no video: the video expert never runs
+    model::mot_config m = model::miniature_action_config<g1_wuji_layout>();  // no video: the video expert never runs
     m.action_dim = o.action_dim, m.action_ffn = 4 * o.action_dim, m.layers = o.layers;
-    m.heads = 2, m.head_dim = 16, m.text_dim = 64, m.freq_dim = 64;
     m.proprio_to_actions = o.proprio_to_actions;
     std::printf("model: MoT %ld layers, action expert %ld wide, no video; actions.representation %s; proprio %s\n",
                 long(m.layers), long(m.action_dim), o.representation.c_str(),

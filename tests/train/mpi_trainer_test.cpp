@@ -285,17 +285,7 @@ struct timed_communicator {
 // Not a ctest: steps/s of the wbwam_train model (action width 64, 2 layers, 2 x 16 heads) at global
 // batch 16 on `comm.size()` ranks, and the share of the step spent in the all-reduce (docs/trainer.md).
 void scaling(train::mpi_communicator& mpi, const fs::path& root, long steps) {
-  model::mot_config m = model::mot_config_for<g1_wuji_layout>();
-  m.video_dim = 16;
-  m.video_ffn = 32;
-  m.latent_channels = 4;
-  m.action_dim = 64;
-  m.action_ffn = 256;
-  m.layers = 2;
-  m.heads = 2;
-  m.head_dim = 16;
-  m.text_dim = 64;
-  m.freq_dim = 64;
+  const model::mot_config m = model::miniature_action_config<g1_wuji_layout>();
   train::stage_config c = config(steps + 2);
   c.batch_size = 16;
   c.checkpoint_interval = 0;

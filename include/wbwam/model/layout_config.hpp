@@ -21,6 +21,18 @@ constexpr mot_config mot_config_for(mot_config base = {}) {
   return base;
 }
 
+/// The miniature action-only MoT of the examples and trainer tests (docs/trainer.md): the layout's
+/// widths, the video expert idle (16 wide, FFN 32, 4 latent channels: no sample carries video), the
+/// action expert 64 wide (FFN 256), 2 layers, 2 heads × 16, text and frequency embeddings 64 wide.
+template <ActionLayout Layout>
+constexpr mot_config miniature_action_config() {
+  mot_config m = mot_config_for<Layout>();
+  m.video_dim = 16, m.video_ffn = 32, m.latent_channels = 4;
+  m.action_dim = 64, m.action_ffn = 256, m.layers = 2;
+  m.heads = 2, m.head_dim = 16, m.text_dim = 64, m.freq_dim = 64;
+  return m;
+}
+
 /// Throws wbwam::error unless `c` has the widths mot_config_for<Layout> gives (naming the layout,
 /// the field, the expected and the actual width). `what` prefixes the message.
 template <ActionLayout Layout>
