@@ -24,6 +24,7 @@
 // (latent 192 = 8·8·3: the 8 × 8 patch encoder is lossless; video=0 trains without frames: a text +
 // proprio policy, evaluated in no_video mode only).
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,6 +32,8 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <system_error>
+#include <type_traits>
 #include <vector>
 
 #include "wbwam/data/importers.hpp"
@@ -71,21 +74,39 @@ int main(int argc, char** argv) {
       return 2;
     }
     const std::string k = a.substr(0, eq), v = a.substr(eq + 1);
-    if (k == "pretrain") pre_steps = std::atol(v.c_str());
-    else if (k == "post") post_steps = std::atol(v.c_str());
-    else if (k == "demos") n_train = std::size_t(std::atol(v.c_str()));
-    else if (k == "held") n_held = std::size_t(std::atol(v.c_str()));
-    else if (k == "seed") seed = std::strtoull(v.c_str(), nullptr, 10);
-    else if (k == "latent") latent = std::atol(v.c_str());
-    else if (k == "width") width = std::atol(v.c_str());
-    else if (k == "threads") threads = std::atol(v.c_str());
-    else if (k == "stride") stride = std::atol(v.c_str());
-    else if (k == "batch") batch = std::atol(v.c_str());
-    else if (k == "lr") lr = std::atof(v.c_str());
-    else if (k == "video") use_video = v != "0";
+    // The whole value must be a number (a wrong one is an error naming the key, never a silent 0).
+    bool ok = true;
+    const auto num = [&](auto& x) {
+      using T = std::remove_reference_t<decltype(x)>;
+      T r{};
+      const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), r);
+      ok = ec == std::errc{} && end == v.data() + v.size() && !v.empty();
+      if constexpr (std::is_integral_v<T>) ok = ok && r >= 0;
+      if (ok) x = r;
+    };
+    if (k == "pretrain") num(pre_steps);
+    else if (k == "post") num(post_steps);
+    else if (k == "demos") num(n_train);
+    else if (k == "held") num(n_held);
+    else if (k == "seed") num(seed);
+    else if (k == "latent") num(latent);
+    else if (k == "width") num(width);
+    else if (k == "threads") num(threads);
+    else if (k == "stride") num(stride);
+    else if (k == "batch") num(batch);
+    else if (k == "lr") num(lr);
+    else if (k == "video") {
+      ok = v == "0" || v == "1";
+      use_video = v == "1";
+    }
     else {
       std::fprintf(stderr, "vision_reach: unknown key '%s' (expected pretrain, post, demos, held, seed, latent, width, "
                    "threads, stride, batch, lr, video)\n", k.c_str());
+      return 2;
+    }
+    if (!ok) {
+      std::fprintf(stderr, "vision_reach: %s: expected %s, got '%s'\n", k.c_str(),
+                   k == "lr" ? "a number" : k == "video" ? "0 or 1" : "a non-negative integer", v.c_str());
       return 2;
     }
   }
