@@ -113,6 +113,19 @@ if(WBWAM_BUILD_INSTANCES)
   endif()
   list(APPEND WBWAM_EXPORTED wbwam_instances)
 endif()
+# wbwam::train_instances: the trainer and the trained policy at float (src/instances/train_float.cpp),
+# for the programs that link wbwam::yaml and wbwam::json (the trainer's configuration and logs).
+if(WBWAM_BUILD_INSTANCES AND TARGET wbwam_yaml AND TARGET wbwam_json)
+  add_library(wbwam_train_instances STATIC src/instances/train_float.cpp)
+  add_library(wbwam::train_instances ALIAS wbwam_train_instances)
+  target_link_libraries(wbwam_train_instances PUBLIC wbwam_instances wbwam_yaml wbwam_json)
+  target_compile_definitions(wbwam_train_instances PUBLIC WBWAM_EXTERN_TRAIN_TEMPLATES=1)
+  set_target_properties(wbwam_train_instances PROPERTIES EXPORT_NAME train_instances POSITION_INDEPENDENT_CODE ON)
+  if(PROJECT_IS_TOP_LEVEL)
+    target_compile_options(wbwam_train_instances PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  endif()
+  list(APPEND WBWAM_EXPORTED wbwam_train_instances)
+endif()
 
 # --- install + export ---------------------------------------------------------------------
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -12,6 +12,12 @@ function(wbwam_target_defaults target)
     get_target_property(_type ${target} TYPE)
     if(_type STREQUAL "EXECUTABLE")
       target_link_libraries(${target} PRIVATE wbwam::instances)
+      # The trainer's instantiations for the programs that link its dependencies (called after the
+      # target's own target_link_libraries).
+      get_target_property(_libs ${target} LINK_LIBRARIES)
+      if(TARGET wbwam::train_instances AND ("wbwam::yaml" IN_LIST _libs OR "wbwam_yaml" IN_LIST _libs))
+        target_link_libraries(${target} PRIVATE wbwam::train_instances)
+      endif()
     endif()
   endif()
 endfunction()

@@ -106,3 +106,7 @@ class policy {
 }  // namespace wbwam::train
 
 #include "wbwam/train/detail/policy_impl.hpp"
+
+namespace wbwam::train {
+WBWAM_EXTERN_TEMPLATE_FLOAT(policy);
+}  // namespace wbwam::train

@@ -213,3 +213,7 @@ inline std::vector<std::string> trainer_csv_columns() { return {"loss", "video",
 }  // namespace wbwam::train
 
 #include "wbwam/train/detail/trainer_impl.hpp"
+
+namespace wbwam::train {
+WBWAM_EXTERN_TEMPLATE_FLOAT(trainer);
+}  // namespace wbwam::train
