@@ -20,6 +20,7 @@ if(TARGET wbwam::yaml AND TARGET wbwam::json)
     target_link_libraries(train_mpi_trainer_test PRIVATE wbwam::mpi wbwam::yaml wbwam::json)
     target_include_directories(train_mpi_trainer_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
     wbwam_target_defaults(train_mpi_trainer_test)
+    wbwam_test_optimization(train_mpi_trainer_test)
     # Open MPI in a container: root allowed, 2 ranks on any core count, no CMA single-copy (ptrace).
     # Under AddressSanitizer (scripts/test.sh) leak detection is off for these programs: Open MPI
     # leaks at MPI_Finalize from plugins it has already unloaded, which no suppression can name
