@@ -1,15 +1,24 @@
 #!/usr/bin/env bash
-# Every test: g++ (Release, -Werror) with the benchmarks compiled, clang++ (-Werror), one g++ run
-# under AddressSanitizer + UBSan, and the libFuzzer targets for a short time each.
+# Every test: g++ (Release, -Werror; the tests at -O1, docs/build.md) with the benchmarks compiled,
+# clang++ (-Werror), one g++ run under AddressSanitizer + UBSan, and the libFuzzer targets for a
+# short time each. Prints the time of each stage at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
 jobs=$(nproc)
 launcher=-DCMAKE_CXX_COMPILER_LAUNCHER=ccache
 # Let ccache share objects between clones of the repository (paths relative to the checkout).
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 start=$SECONDS
-stage() { echo "== $1 == (at $((SECONDS - start)) s)"; }
+stage_name="" stage_start=$SECONDS summary=""
+# stage NAME: ends the running stage (its time goes to the summary) and starts NAME.
+stage() {
+  if [[ -n $stage_name ]]; then summary+="  $stage_name: $((SECONDS - stage_start)) s"$'\n'; fi
+  stage_name=$1 stage_start=$SECONDS
+  if [[ -n $1 ]]; then echo "== $1 == (at $((SECONDS - start)) s)"; fi
+}
+
+stage "Debian packages (scripts/install-deps.sh)"
+bash scripts/install-deps.sh
 
 stage "g++ Release"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_BENCHMARKS=ON $launcher >/dev/null
@@ -37,4 +46,6 @@ cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release
   -DWBWAM_BUILD_TESTS=OFF -DWBWAM_BUILD_EXAMPLES=OFF -DWBWAM_BUILD_INSTANCES=OFF -DWBWAM_FUZZ_SECONDS="${WBWAM_FUZZ_SECONDS:-20}" $launcher >/dev/null
 cmake --build build-fuzz -j"$jobs"
 (cd build-fuzz && ctest --output-on-failure -L fuzz)
+stage ""
+printf 'stage times:\n%s' "$summary"
 echo "all test stages passed in $((SECONDS - start)) s"

@@ -1,21 +1,16 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The deployment loop on a simulated G1, with real threads on the monotonic clock:
-//   inference thread  chunk_scheduler's source: a StateChunkPredictor fed the live state row and the
-//                     active task's instruction, seed 42 (deploy/predictor_chunk_source.hpp)
-//   control thread    50 Hz: scheduler tick at 20 Hz, bridge, joint_pd_tracker -> SPSC -> writer
-//   writer thread     500 Hz: command_writer -> LowCmd_ -> the motor law on MuJoCo (the "robot"),
-//                     measured state -> SPSC -> control
-// The policy is a trainer checkpoint (--checkpoint, train::policy<float>) or, without one, the exact
-// flow-matching field of the linear path to a known reference chunk (20 Euler steps from the seed-42
-// noise). The pelvis is on a weld gantry (deploy/mujoco_g1.hpp). Writes a JSON report (schema:
-// docs/deploy.md) and prints `report: PATH` last.
-// Usage: g1_deploy_sim [--seconds S] [--out FILE.json] [--checkpoint PATH] [--task TEXT]...
-//                      [--realtime] [--spin-us U] [--guidance]
+// The deployment loop on a simulated G1: the library's closed loop (deploy/closed_loop.hpp: inference,
+// 50 Hz control, 500 Hz writer on real threads) driving MuJoCo (deploy/mujoco_g1.hpp, pelvis on a
+// weld gantry). The policy is a trainer checkpoint (--checkpoint, train::policy<float>), optionally
+// guided toward the previous chunk (--guidance), or, without one, the exact flow-matching field of
+// the linear path to a known reference motion (20 Euler steps from the seed-42 noise). Writes a JSON
+// report (schema: docs/deploy.md) and prints `report: PATH` last. `g1_deploy_sim --help` lists the
+// options.
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <fstream>
@@ -27,10 +22,9 @@
 #include <nlohmann/json.hpp>
 
 #include "wbwam/deploy.hpp"
+#include "wbwam/deploy/closed_loop.hpp"
 #include "wbwam/deploy/mot_action_field.hpp"
 #include "wbwam/deploy/mujoco_g1.hpp"
-#include "wbwam/deploy/predictor_chunk_source.hpp"
-#include "wbwam/deploy/realtime.hpp"
 #include "wbwam/robots/g1.hpp"
 #include "wbwam/train/policy.hpp"
 
@@ -40,11 +34,6 @@ using namespace wbwam::deploy;
 namespace g1 = wbwam::g1;
 using json = nlohmann::json;
 using B = wbwam::eigen_backend<float>;
-
-// Task success (docs/deploy.md): the eval protocol's threshold (docs/eval.md, 50 mm): an executed
-// chunk succeeds when every one of the 13 FK-loss links stays within it of its commanded position at
-// every writer sample of the chunk.
-constexpr double success_threshold_m = 0.050;
 
 // The reference motion every joint follows (SDK index k), as in tests/deploy/mujoco_closed_loop_test.cpp.
 double q_ref(std::size_t k, double t) {
@@ -131,19 +120,6 @@ struct guided_policy {
   }
 };
 
-// The chunk source on the inference thread, pinned to CPU 0 with --realtime.
-template <class Source>
-struct inference_thread_source {
-  Source* src;
-  bool pin = false, first = true;
-  realtime_status status;
-  void operator()(std::uint64_t id, chunk_buffer& out) {
-    if (first && pin) status = make_thread_realtime({0, 0, true});
-    first = false;
-    (*src)(id, out);
-  }
-};
-
 json series(const percentiles& p) {
   return {{"count", p.count}, {"p50", p.p50}, {"p99", p.p99}, {"max", p.max}, {"mean", p.mean}};
 }
@@ -162,253 +138,75 @@ json status_json(const realtime_request& r, const realtime_status& s) {
 }
 
 struct options {
-  double seconds = 5.0;  // per task
+  closed_loop_config loop;
   std::string out_path = "g1_deploy_sim_report.json";
   std::string checkpoint;
-  std::vector<std::string> tasks;
-  bool realtime = false;
-  double spin_us = 100;
   bool guidance = false;
 };
 
-// One executed chunk's success bookkeeping (writer thread).
-struct chunk_window {
-  std::uint64_t chunk = 0;
-  double t_first = 0, t_last = 0;
-  long samples = 0;
-  bool ok = true;
-  double max_link = 0;  // the largest 13-link error over the chunk [m]
-};
-
-// The commanded joint positions of the row being executed (control → writer).
-struct commanded_row {
-  std::uint64_t chunk = 0;
-  body_vector<double> q = body_vector<double>::Zero();
-};
-
-template <class Predictor>
-int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vector<double>& q0, json policy_info,
-        const std::function<void(json&)>& add_policy_info = {}) {
-  const std::size_t n_tasks = std::max<std::size_t>(opt.tasks.size(), 1);
-  const double total_seconds = opt.seconds * double(n_tasks);
-  const json load_start = load_average();
-
-  precise_clock clock(opt.spin_us * 1e-6);
-  const double t_start = clock.now();
-  predictor_chunk_source<Predictor> source(predictor, opt.tasks.empty() ? std::vector<std::string>{""} : opt.tasks,
-                                           sim.state());
-  inference_thread_source<predictor_chunk_source<Predictor>> isource{&source, opt.realtime, true, {}};
-  chunk_scheduler sched(isource, clock);
-  joint_pd_tracker<double> tracker;
-  joint_targets<double> hold;
-  hold.q = q0;
-  hold.kp = tracker.kp();
-  hold.kd = tracker.kd();
-  command_writer<double> writer(writer_config::g1_defaults(), hold, sim.state(), t_start);
-
-  spsc_ring<joint_targets<double>, 8> targets;
-  spsc_ring<robot_state<double>, 8> states;
-  spsc_ring<commanded_row, 8> commanded;
-  std::atomic<bool> stop{false}, scheduler_fault{false};
-  const std::size_t writer_cycles = std::size_t(total_seconds / 0.002);
-  loop_timing writer_timing(writer_cycles + 16), control_timing(std::size_t(total_seconds * 50) + 16);
-  // The commanded motion's smoothness: the RMS (over the 29 joints) change of the command from one
-  // executed row to the next, at chunk boundaries and inside chunks.
-  sample_series boundary_jumps(std::size_t(total_seconds) + 16), row_steps(std::size_t(total_seconds * 20) + 16);
-  const int last_cpu = std::max(1, int(std::thread::hardware_concurrency())) - 1;
-  const realtime_request writer_rt{80, last_cpu, true}, control_rt{70, last_cpu, true};
-  realtime_status writer_st, control_st;
-
-  // Tracking error against the commanded motion, accumulated by the writer thread after 0.5 s.
-  std::array<double, 29> joint_sq{}, joint_max{};
-  long samples = 0;
-  int torque_clamps = 0;
-  // 13-link error: the FK-loss links (robots/g1.hpp) in the pelvis frame, measured vs commanded pose.
-  using Model = wbwam::robots::g1<double>;
-  const Model fk_model;
-  Model::data_type fk_measured(fk_model), fk_reference(fk_model);
-  constexpr auto links = wbwam::robots::g1_fk_loss_frames::ids;
-  std::array<double, links.size()> link_sq{}, link_max{};
-  // Task success per executed chunk (preallocated: no allocation in the writer loop).
-  std::vector<chunk_window> windows;
-  windows.reserve(std::size_t(total_seconds) + 8);
-  chunk_window current;
-
-  sched.start(true);
-  std::thread control([&] {
-    if (opt.realtime) control_st = make_thread_realtime(control_rt);
-    motion_chunk<double> motion;
-    motion_window<double> window;
-    bool have_window = false, row_started = false, chunk_started = false;
-    long last_row_tick = -1;
-    std::uint64_t chunk_id = 0;
-    body_vector<double> last_command = q0;
-    robot_state<double> s = sim.state();
-    run_periodic(clock, 0.02, stop, std::size_t(-1), [&](double t) {
-      states.pop_latest(s);
-      const long row_tick = long(std::floor((t - t_start) / 0.05));
-      if (row_tick != last_row_tick) {  // 20 Hz
-        last_row_tick = row_tick;
-        source.publish_state(s);
-        source.set_task(std::min(int(n_tasks) - 1, int((t - t_start) / opt.seconds)));
-        const tick_result r = sched.tick();
-        if (r.what == tick_result::kind::hold) scheduler_fault.store(true, std::memory_order_release);
-        if (r.what == tick_result::kind::row || r.what == tick_result::kind::stale) {
-          if (r.new_chunk) chunk_to_motion(r.chunk->cast<double>(), last_command, motion);
-          motion_window_of(motion, r.row, window);
-          row_started = have_window;  // not the first row ever (that one moves from the initial pose)
-          chunk_started = r.new_chunk;
-          have_window = true;
-          chunk_id = r.chunk_id;
-        }
-      }
-      if (have_window) {
-        joint_targets<double> target;
-        tracker.update(window, s, target);
-        if (row_started) {
-          const double d = std::sqrt((target.q - last_command).squaredNorm() / double(g1::body_dof));
-          (chunk_started ? boundary_jumps : row_steps).record(d);
-          row_started = false;
-        }
-        targets.push(target);
-        commanded.push({chunk_id, target.q});
-        last_command = target.q;
-      }
-    }, control_timing);
-  });
-
-  if (opt.realtime) writer_st = make_thread_realtime(writer_rt);
-  joint_targets<double> in;
-  commanded_row ref;
-  bool have_ref = false;
-  auto close_window = [&](bool final) {
-    // A chunk counts once it ran its 20 rows (≥ 0.9 s of samples); the first chunk (the start-up
-    // transition from the initial pose) never counts.
-    if (current.chunk > 1 && current.samples > 0 && current.t_last - current.t_first >= 0.9 &&
-        windows.size() < windows.capacity())
-      windows.push_back(current);
-    (void)final;
-  };
-  run_periodic(clock, 0.002, stop, writer_cycles, [&](double t) {
-    if (targets.pop_latest(in)) writer.set_target(in, t);
-    if (commanded.pop_latest(ref)) have_ref = true;
-    const robot_state<double> s = sim.state();
-    writer.set_state(s, t);
-    if (scheduler_fault.load(std::memory_order_acquire) && !writer.latched()) writer.raise_fault(fault_external, t);
-    torque_clamps += sim.apply(writer.step(t));
-    sim.step();
-    states.push(sim.state());
-    if (have_ref && t - t_start >= 0.5) {
-      const robot_state<double> now = sim.state();
-      for (std::size_t k = 0; k < g1::body_dof; ++k) {
-        const double e = now.q(Eigen::Index(k)) - ref.q(Eigen::Index(k));
-        joint_sq[k] += e * e;
-        joint_max[k] = std::max(joint_max[k], std::abs(e));
-      }
-      wbwam::forward_kinematics(fk_model, fk_measured, now.q, wbwam::robots::g1_fk_loss_frames{});
-      wbwam::forward_kinematics(fk_model, fk_reference, ref.q, wbwam::robots::g1_fk_loss_frames{});
-      if (ref.chunk != current.chunk) {
-        close_window(false);
-        current = chunk_window{ref.chunk, t, t, 0, true, 0.0};
-      }
-      for (std::size_t l = 0; l < links.size(); ++l) {
-        const double e = (wbwam::frame_pose(fk_model, fk_measured, links[l]).p -
-                          wbwam::frame_pose(fk_model, fk_reference, links[l]).p).norm();
-        link_sq[l] += e * e;
-        link_max[l] = std::max(link_max[l], e);
-        if (e > success_threshold_m) current.ok = false;
-        current.max_link = std::max(current.max_link, e);
-      }
-      current.t_last = t;
-      ++current.samples;
-      ++samples;
-    }
-  }, writer_timing);
-  close_window(true);
-  stop.store(true);
-  control.join();
-  sched.stop();
-
-  // The report.
-  if (add_policy_info) add_policy_info(policy_info);
-  const scheduler_report sr = sched.report();
-  const writer_events& ev = writer.events();
+// The report (schema: docs/deploy.md) of one run of the library's loop (deploy/closed_loop.hpp).
+json report_json(const options& opt, const closed_loop_report& r, const mujoco_g1& sim, json policy_info,
+                 const json& load_start) {
   json joints = json::object();
-  double sq = 0, mx = 0;
-  for (std::size_t k = 0; k < g1::body_dof; ++k) {
-    const double rms = samples ? std::sqrt(joint_sq[k] / double(samples)) : 0;
-    joints[std::string(g1::sdk_joint_names[k])] = {{"rms", rms}, {"max", joint_max[k]}};
-    sq += joint_sq[k];
-    mx = std::max(mx, joint_max[k]);
-  }
-  json link_json = json::object();
-  double link_sq_all = 0, link_mx = 0;
-  for (std::size_t l = 0; l < links.size(); ++l) {
-    const std::string name(wbwam::robots::g1_spec::frames[std::size_t(links[l])].name);
-    link_json[name] = {{"rms", samples ? std::sqrt(link_sq[l] / double(samples)) : 0}, {"max", link_max[l]}};
-    link_sq_all += link_sq[l];
-    link_mx = std::max(link_mx, link_max[l]);
-  }
-  // Task success, overall and per task (the task of the chunk, as the source recorded it).
-  const auto& task_names = source.tasks();
-  std::vector<long> task_windows(task_names.size(), 0), task_successes(task_names.size(), 0);
-  long successes = 0;
-  json per_chunk = json::array();
-  for (const auto& w : windows) {
-    successes += w.ok;
-    per_chunk.push_back({{"chunk", w.chunk}, {"task", source.task_of(w.chunk)}, {"max_link_error_m", w.max_link},
-                         {"success", w.ok}});
-    const int k = source.task_of(w.chunk);
-    if (k >= 0 && std::size_t(k) < task_names.size()) {
-      ++task_windows[std::size_t(k)];
-      task_successes[std::size_t(k)] += w.ok;
-    }
-  }
+  for (std::size_t k = 0; k < g1::body_dof; ++k)
+    joints[std::string(g1::sdk_joint_names[k])] = {{"rms", r.joint_rms_rad[k]}, {"max", r.joint_max_rad[k]}};
+  json links = json::object();
+  constexpr auto ids = wbwam::robots::g1_fk_loss_frames::ids;
+  for (std::size_t l = 0; l < ids.size(); ++l)
+    links[std::string(wbwam::robots::g1_spec::frames[std::size_t(ids[l])].name)] = {{"rms", r.link_rms_m[l]},
+                                                                                    {"max", r.link_max_m[l]}};
   auto rate = [](long s, long n) { return n > 0 ? json(double(s) / double(n)) : json(nullptr); };
+  json per_chunk = json::array();
+  for (const auto& c : r.chunks)
+    per_chunk.push_back(
+        {{"chunk", c.chunk}, {"task", c.task}, {"max_link_error_m", c.max_link_error_m}, {"success", c.success}});
   json per_task = json::array();
-  if (!opt.tasks.empty())
-    for (std::size_t k = 0; k < task_names.size(); ++k)
-      per_task.push_back({{"task", task_names[k]},
-                          {"windows", task_windows[k]},
-                          {"successes", task_successes[k]},
-                          {"success_rate", rate(task_successes[k], task_windows[k])}});
+  if (!opt.loop.tasks.empty())
+    for (std::size_t k = 0; k < r.tasks.size(); ++k)
+      per_task.push_back({{"task", r.tasks[k]},
+                          {"windows", r.task_chunks[k]},
+                          {"successes", r.task_successes[k]},
+                          {"success_rate", rate(r.task_successes[k], r.task_chunks[k])}});
   json warnings = json::array();
   for (int w : sim.warnings()) warnings.push_back(w);
-  json report = {
+  const writer_events& ev = r.events;
+  const scheduler_report& sr = r.scheduler;
+  const bool rt = opt.loop.realtime;
+  return {
       {"simulated_seconds", sim.time()},
-      {"wall_seconds", clock.now() - t_start},
+      {"wall_seconds", r.wall_seconds},
       {"gantry", "pelvis welded to the world (no balance controller)"},
       {"policy", policy_info},
-      {"tracking", {{"samples", samples},
-                    {"joint_rms_rad", samples ? std::sqrt(sq / double(samples * 29)) : 0},
-                    {"joint_max_rad", mx},
+      {"tracking", {{"samples", r.samples},
+                    {"joint_rms_rad", r.joint_rms_all_rad},
+                    {"joint_max_rad", r.joint_max_all_rad},
                     {"per_joint", joints},
-                    {"link_rms_m", samples ? std::sqrt(link_sq_all / double(samples * long(links.size()))) : 0},
-                    {"link_max_m", link_mx},
-                    {"per_link", link_json}}},
-      {"task_success", {{"threshold_m", success_threshold_m},
+                    {"link_rms_m", r.link_rms_all_m},
+                    {"link_max_m", r.link_max_all_m},
+                    {"per_link", links}}},
+      {"task_success", {{"threshold_m", opt.loop.success_threshold_m},
                         {"rule", "an executed chunk (after the first) succeeds when all 13 FK-loss links stay within "
                                  "threshold_m of their commanded positions (pelvis frame) at every 500 Hz sample"},
-                        {"windows", long(windows.size())},
-                        {"successes", successes},
-                        {"success_rate", rate(successes, long(windows.size()))},
+                        {"windows", long(r.chunks.size())},
+                        {"successes", r.successes},
+                        {"success_rate", rate(r.successes, long(r.chunks.size()))},
                         {"per_task", per_task},
                         {"per_chunk", per_chunk}}},
       {"chunk_boundaries", {{"guidance", opt.guidance},
-                            {"jump_rms_rad", series(boundary_jumps.summary())},
-                            {"row_step_rms_rad", series(row_steps.summary())}}},
-      {"writer_timing_s", {{"period_error", series(writer_timing.period_error.summary())},
-                           {"execution", series(writer_timing.execution.summary())},
-                           {"overruns", writer_timing.overruns}}},
-      {"control_timing_s", {{"period_error", series(control_timing.period_error.summary())},
-                            {"execution", series(control_timing.execution.summary())},
-                            {"overruns", control_timing.overruns}}},
-      {"realtime", {{"requested", opt.realtime},
+                            {"jump_rms_rad", series(r.boundary_jump_rad)},
+                            {"row_step_rms_rad", series(r.row_step_rad)}}},
+      {"writer_timing_s", {{"period_error", series(r.writer_period_error_s)},
+                           {"execution", series(r.writer_execution_s)},
+                           {"overruns", r.writer_overruns}}},
+      {"control_timing_s", {{"period_error", series(r.control_period_error_s)},
+                            {"execution", series(r.control_execution_s)},
+                            {"overruns", r.control_overruns}}},
+      {"realtime", {{"requested", rt},
                     {"sleep", "clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) to deadline - spin, then spin"},
-                    {"spin_us", opt.spin_us},
-                    {"writer", opt.realtime ? status_json(writer_rt, writer_st) : json(nullptr)},
-                    {"control", opt.realtime ? status_json(control_rt, control_st) : json(nullptr)},
-                    {"inference", opt.realtime ? status_json({0, 0, true}, isource.status) : json(nullptr)},
+                    {"spin_us", opt.loop.spin_us},
+                    {"writer", rt ? status_json(r.writer_request, r.writer_realtime) : json(nullptr)},
+                    {"control", rt ? status_json(r.control_request, r.control_realtime) : json(nullptr)},
+                    {"inference", rt ? status_json(r.inference_request, r.inference_realtime) : json(nullptr)},
                     {"load_average_start", load_start},
                     {"load_average_end", load_average()},
                     {"cpus", std::thread::hardware_concurrency()}}},
@@ -418,14 +216,24 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
       {"scheduler", {{"chunks_requested", sr.chunks_requested}, {"chunks_used", sr.chunks_used},
                      {"rows_executed", sr.rows_executed}, {"stale_steps", sr.stale_steps},
                      {"hold_steps", sr.hold_steps}, {"faults", sr.faults}, {"bad_chunks", sr.bad_chunks}}},
-      {"safety_events", {{"latched", writer.latched()}, {"fault_bits", writer.faults()}, {"latches", ev.latches},
+      {"safety_events", {{"latched", r.latched}, {"fault_bits", r.fault_bits}, {"latches", ev.latches},
                          {"non_finite_targets", ev.non_finite_targets}, {"non_finite_states", ev.non_finite_states},
                          {"command_timeouts", ev.command_timeouts}, {"state_absent", ev.state_absent},
                          {"state_late_steps", ev.state_late_steps}, {"position_clamps", ev.position_clamps},
                          {"step_limits", ev.step_limits}, {"safe_stop_steps", ev.safe_stop_steps},
-                         {"torque_clamps", torque_clamps}}},
+                         {"torque_clamps", r.torque_clamps}}},
       {"mujoco_warnings", {{"total", sim.warning_count()}, {"by_kind", warnings}}},
   };
+}
+
+// Runs the loop, writes the report (a temporary file renamed into place) and prints its summary.
+template <class Predictor>
+int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vector<double>& q0, json policy_info,
+        const std::function<void(json&)>& add_policy_info = {}) {
+  const json load_start = load_average();
+  const closed_loop_report r = run_closed_loop(predictor, sim, q0, opt.loop);
+  if (add_policy_info) add_policy_info(policy_info);
+  const json report = report_json(opt, r, sim, policy_info, load_start);
   const std::filesystem::path path(opt.out_path);
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
@@ -439,61 +247,39 @@ int run(const options& opt, Predictor& predictor, mujoco_g1& sim, const body_vec
   std::filesystem::rename(tmp, path);
   std::printf("simulated %.2f s: joint RMS %.4f rad (max %.4f), 13-link RMS %.4f m, task success %ld/%zu, "
               "writer period error p99 %.1f us, inference ratio %.4f, latches %llu, MuJoCo warnings %d\n",
-              sim.time(), report["tracking"]["joint_rms_rad"].get<double>(), mx,
-              report["tracking"]["link_rms_m"].get<double>(), successes, windows.size(),
-              1e6 * writer_timing.period_error.summary().p99, sr.inference_ratio_p99,
-              static_cast<unsigned long long>(ev.latches), sim.warning_count());
+              sim.time(), r.joint_rms_all_rad, r.joint_max_all_rad, r.link_rms_all_m, r.successes, r.chunks.size(),
+              1e6 * r.writer_period_error_s.p99, r.scheduler.inference_ratio_p99,
+              static_cast<unsigned long long>(r.events.latches), sim.warning_count());
   std::printf("report: %s\n", std::filesystem::absolute(path).c_str());
   // Exit status: the physics must stay clean (no MuJoCo warning); timing-dependent events are reported, not judged.
   return sim.warning_count() == 0 ? 0 : 1;
 }
 
-const char* usage =
-    "usage: g1_deploy_sim [--seconds S] [--out FILE.json] [--checkpoint PATH] [--task TEXT]... [--realtime] "
-    "[--spin-us U] [--guidance]\n"
-    "  --seconds S        simulated span per task (default 5, at most 600)\n"
-    "  --checkpoint PATH  a trainer checkpoint (wbwam_train --out) as the policy; default: the exact field of a\n"
-    "                     known reference motion\n"
-    "  --task TEXT        an instruction (repeatable: the tasks run one after the other, S seconds each); the\n"
-    "                     report gives the task success per task\n"
-    "  --realtime         SCHED_FIFO and CPU pinning for the writer and control threads (reported if refused)\n"
-    "  --spin-us U        the writer's final spin before each deadline (default 100)\n"
-    "  --guidance         with --checkpoint: PiGDM guidance of each chunk's first rows toward the previous\n"
-    "                     chunk (1 frozen + 6 ramp rows, beta 5; docs/deploy.md)\n";
-
 }  // namespace
 
 int main(int argc, char** argv) {
   options opt;
-  for (int i = 1; i < argc; ++i) {
-    const bool has_value = i + 1 < argc;
-    if (!std::strcmp(argv[i], "--seconds") && has_value) opt.seconds = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--out") && has_value) opt.out_path = argv[++i];
-    else if (!std::strcmp(argv[i], "--checkpoint") && has_value) opt.checkpoint = argv[++i];
-    else if (!std::strcmp(argv[i], "--task") && has_value) opt.tasks.emplace_back(argv[++i]);
-    else if (!std::strcmp(argv[i], "--realtime")) opt.realtime = true;
-    else if (!std::strcmp(argv[i], "--guidance")) opt.guidance = true;
-    else if (!std::strcmp(argv[i], "--spin-us") && has_value) opt.spin_us = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--help")) {
-      std::fputs(usage, stdout);
-      return 0;
-    } else {
-      std::fprintf(stderr, "g1_deploy_sim: unknown or incomplete argument '%s'\n%s", argv[i], usage);
-      return 2;
-    }
-  }
-  if (!(opt.seconds > 0 && opt.seconds <= 600)) {
-    std::fprintf(stderr, "g1_deploy_sim: --seconds must be in (0, 600]\n");
-    return 2;
-  }
-  if (!(opt.spin_us >= 0 && opt.spin_us <= 1000)) {
-    std::fprintf(stderr, "g1_deploy_sim: --spin-us must be in [0, 1000]\n");
-    return 2;
-  }
-  if (opt.tasks.size() > 32) {
-    std::fprintf(stderr, "g1_deploy_sim: at most 32 --task\n");
-    return 2;
-  }
+  CLI::App app{"g1_deploy_sim: the deployment loop on a simulated G1 (MuJoCo, pelvis on a gantry); writes a JSON "
+               "report (docs/deploy.md) and prints `report: PATH` last"};
+  app.add_option("--seconds", opt.loop.seconds_per_task, "simulated span per task [s], in (0, 600]")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-9, 600.0));
+  app.add_option("--out", opt.out_path, "the JSON report")->capture_default_str();
+  app.add_option("--checkpoint", opt.checkpoint,
+                 "a trainer checkpoint (wbwam_train --out) as the policy; default: the exact field of a known "
+                 "reference motion");
+  app.add_option("--task", opt.loop.tasks,
+                 "an instruction (repeatable, at most 32: the tasks run one after the other, --seconds each); the "
+                 "report gives the task success per task");
+  app.add_flag("--realtime", opt.loop.realtime,
+               "SCHED_FIFO and CPU pinning for the writer, control and inference threads (reported if refused)");
+  app.add_option("--spin-us", opt.loop.spin_us, "the writer's final spin before each deadline [us]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_flag("--guidance", opt.guidance,
+               "with --checkpoint: PiGDM guidance of each chunk's first rows toward the previous chunk (1 frozen + "
+               "6 ramp rows, beta 5; docs/deploy.md)");
+  CLI11_PARSE(app, argc, argv);
   try {
     mujoco_g1 sim(std::string(WBWAM_DATA_DIR) + "/robots/g1/g1_29dof_rev_1_0.xml");
     body_vector<double> q0;

@@ -3,7 +3,8 @@
 // controller, 500 Hz command writer with the Unitree LowCmd_ payload, SPSC ring, clocks, timing
 // statistics, periodic loop, chunk scheduler, inpainting and ΠGDM guidance, the predictor source and the
 // real-time helpers. Needs only Eigen (and std::thread; realtime.hpp uses POSIX on Linux). The MoT field
-// (deploy/mot_action_field.hpp) and the simulator (deploy/mujoco_g1.hpp) are included on their own.
+// (deploy/mot_action_field.hpp), the simulator (deploy/mujoco_g1.hpp) and the whole loop
+// (deploy/closed_loop.hpp, which compiles the G1's FK) are included on their own.
 #pragma once
 
 #include "wbwam/deploy/chunk_guidance.hpp"

@@ -45,6 +45,9 @@ if(TARGET g1_deploy_sim)
                    --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_tasks.json)
   set_tests_properties(g1_deploy_sim_tasks PROPERTIES LABELS example
                        PASS_REGULAR_EXPRESSION "task success [0-9]+/[1-9][0-9]*.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_bad_spin COMMAND g1_deploy_sim --seconds 1 --spin-us abc)
+  set_tests_properties(g1_deploy_sim_bad_spin PROPERTIES LABELS example
+                       PASS_REGULAR_EXPRESSION "--spin-us: Value abc not in range")
   add_test(NAME g1_deploy_sim_bad_checkpoint
            COMMAND g1_deploy_sim --seconds 1 --checkpoint ${CMAKE_CURRENT_BINARY_DIR}/no_such_checkpoint.safetensors)
   set_tests_properties(g1_deploy_sim_bad_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
@@ -67,3 +70,5 @@ if(TARGET g1_deploy_sim AND TARGET wbwam_train)
   set_tests_properties(g1_deploy_sim_guidance_needs_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
 endif()
 wbwam_add_test(test_deploy_precise_clock SOURCES precise_clock_test.cpp)
+# The whole loop (deploy/closed_loop.hpp) on plants with a known answer; runs about 8 s of real time.
+wbwam_add_test(test_deploy_closed_loop SOURCES closed_loop_test.cpp)
