@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # vision_reach: train on the rendered reach tasks (optional Stage I mixture, then the reach post-training stage) and
 # evaluate first_frame / no_video / idm beside blind baselines.
-if(TARGET wbwam::yaml AND TARGET wbwam::json)
+find_package(CLI11 CONFIG QUIET)
+if(CLI11_FOUND AND TARGET wbwam::yaml AND TARGET wbwam::json)
   add_executable(vision_reach main.cpp)
-  target_link_libraries(vision_reach PRIVATE wbwam::wbwam wbwam::yaml wbwam::json)
+  target_link_libraries(vision_reach PRIVATE wbwam::wbwam wbwam::yaml wbwam::json CLI11::CLI11)
   wbwam_target_defaults(vision_reach)
   wbwam_sources_use_data(main.cpp)
 endif()

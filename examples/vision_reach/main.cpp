@@ -18,22 +18,20 @@
 //      (top), the truth's 3 latent frames decoded (middle) and the predicted ones (bottom),
 //      <out>/rollout_<i>.png, with the latent MSE and PSNR of the decoded frames against copying the
 //      first frame.
-// Usage: vision_reach [out_dir] [key=value ...], keys (defaults: the documented preset)
-//   pretrain=0 post=10000 demos=1024 held=40 seed=1 latent=48 width=64 threads=1 stride=4 batch=16
-//   lr=1e-3 video=1
-// (latent 192 = 8·8·3: the 8 × 8 patch encoder is lossless; video=0 trains without frames: a text +
-// proprio policy, evaluated in no_video mode only).
+// Usage: vision_reach [out_dir] [--pretrain 0] [--post 10000] [--demos 1024] [--held 40] [--seed 1]
+//   [--latent 48] [--width 64] [--threads 1] [--stride 4] [--batch 16] [--lr 1e-3] [--video 1]
+// (the defaults are the documented preset; `--help` lists them; latent 192 = 8·8·3: the 8 × 8 patch
+// encoder is lossless; --video 0 trains without frames: a text + proprio policy, evaluated in
+// no_video mode only).
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <optional>
 #include <string>
-#include <system_error>
-#include <type_traits>
 #include <vector>
 
 #include "wbwam/data/importers.hpp"
@@ -58,58 +56,34 @@ double psnr(const mat& a, const mat& b) {  // frames in [−1, 1]: peak-to-peak 
 }  // namespace
 
 int main(int argc, char** argv) {
-  // key=value arguments after the output directory (defaults: the documented preset).
+  // Defaults: the documented preset (README.md).
   std::string out = "vision_reach_out";
   long pre_steps = 0, post_steps = 10000, latent = 48, width = 64, threads = 1, stride = 4, batch = 16;
   std::size_t n_train = 1024, n_held = 40;
   std::uint64_t seed = 1;
   double lr = 1e-3;
-  bool use_video = true;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const auto eq = a.find('=');
-    if (eq == std::string::npos) {
-      if (i == 1) { out = a; continue; }
-      std::fprintf(stderr, "vision_reach: expected key=value, got '%s'\n", a.c_str());
-      return 2;
-    }
-    const std::string k = a.substr(0, eq), v = a.substr(eq + 1);
-    // The whole value must be a number (a wrong one is an error naming the key, never a silent 0).
-    bool ok = true;
-    const auto num = [&](auto& x) {
-      using T = std::remove_reference_t<decltype(x)>;
-      T r{};
-      const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), r);
-      ok = ec == std::errc{} && end == v.data() + v.size() && !v.empty();
-      if constexpr (std::is_integral_v<T>) ok = ok && r >= 0;
-      if (ok) x = r;
-    };
-    if (k == "pretrain") num(pre_steps);
-    else if (k == "post") num(post_steps);
-    else if (k == "demos") num(n_train);
-    else if (k == "held") num(n_held);
-    else if (k == "seed") num(seed);
-    else if (k == "latent") num(latent);
-    else if (k == "width") num(width);
-    else if (k == "threads") num(threads);
-    else if (k == "stride") num(stride);
-    else if (k == "batch") num(batch);
-    else if (k == "lr") num(lr);
-    else if (k == "video") {
-      ok = v == "0" || v == "1";
-      use_video = v == "1";
-    }
-    else {
-      std::fprintf(stderr, "vision_reach: unknown key '%s' (expected pretrain, post, demos, held, seed, latent, width, "
-                   "threads, stride, batch, lr, video)\n", k.c_str());
-      return 2;
-    }
-    if (!ok) {
-      std::fprintf(stderr, "vision_reach: %s: expected %s, got '%s'\n", k.c_str(),
-                   k == "lr" ? "a number" : k == "video" ? "0 or 1" : "a non-negative integer", v.c_str());
-      return 2;
-    }
-  }
+  int video = 1;
+  CLI::App app{"vision_reach: the vision reach tasks end to end (docs/vision.md); writes <out>/evaluation.json and "
+               "rollout strips"};
+  app.add_option("out", out, "output folder")->capture_default_str();
+  app.add_option("--pretrain", pre_steps, "Stage I steps on the 3:1:1 mixture (0: none)")->capture_default_str()->check(CLI::Range(0L, 10000000L));
+  app.add_option("--post", post_steps, "reach post-training steps")->capture_default_str()->check(CLI::Range(0L, 10000000L));
+  app.add_option("--demos", n_train, "training placements")->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1000000)));
+  app.add_option("--held", n_held, "held-out placements (seed + 1000)")->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(100000)));
+  app.add_option("--seed", seed, "seed of the training placements and of the training")->capture_default_str();
+  app.add_option("--latent", latent, "latent channels of the patch encoder (192 = 8*8*3: lossless)")
+      ->capture_default_str()
+      ->check(CLI::Range(1L, 4096L));
+  app.add_option("--width", width, "video and action expert width")->capture_default_str()->check(CLI::Range(8L, 1024L));
+  app.add_option("--threads", threads, "training threads (0: all cores)")->capture_default_str()->check(CLI::Range(0L, 256L));
+  app.add_option("--stride", stride, "window stride of the post-training stage")->capture_default_str()->check(CLI::Range(1L, 64L));
+  app.add_option("--batch", batch, "batch size of both stages")->capture_default_str()->check(CLI::Range(1L, 4096L));
+  app.add_option("--lr", lr, "post-training learning rate")->capture_default_str()->check(CLI::Range(1e-8, 1.0));
+  app.add_option("--video", video, "1: train with the frames; 0: a text + proprio policy, evaluated in no_video mode")
+      ->capture_default_str()
+      ->check(CLI::IsMember({0, 1}));
+  CLI11_PARSE(app, argc, argv);
+  const bool use_video = video == 1;
   try {
     std::filesystem::create_directories(out);
     const auto t0 = std::chrono::steady_clock::now();
