@@ -2,6 +2,7 @@
 // Bad input gives a wbwam::error that says what was expected and what came.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
@@ -62,7 +63,7 @@ TEST(KinematicsBadInput, UnknownFrameNames) {
 TEST(KinematicsBadInput, FrameIdsOutOfRange) {
   const wbwam::robots::wuji_hand_right<double> model;
   decltype(model)::data_type data(model);
-  Eigen::Matrix<double, 6, 20> J;
+  Eigen::Matrix<double, 6, 20> J = Eigen::Matrix<double, 6, 20>::Constant(std::nan(""));  // every entry must be written
   EXPECT_MESSAGE(error_of([&] { wbwam::frame_jacobian(model, data, 26, J); }), "expected a frame id in [0, 26), got 26");
   EXPECT_MESSAGE(error_of([&] { (void)wbwam::frame_pose(model, data, -1); }), "got -1");
   const int ids[] = {3, 99};

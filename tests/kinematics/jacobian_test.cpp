@@ -156,7 +156,7 @@ TEST(KinematicsJacobian, CompileTimeNamedFrames) {
   named_equals_runtime<"right_ankle_roll_link">(model, data);
   named_equals_runtime<"torso_link">(model, data);
   // A leg link's Jacobian has zeros outside its 4-joint chain (hip pitch, roll, yaw, knee).
-  Eigen::Matrix<double, 6, 29> J;
+  Eigen::Matrix<double, 6, 29> J = Eigen::Matrix<double, 6, 29>::Constant(std::nan(""));  // every entry must be written
   wbwam::frame_jacobian<"left_knee_link">(model, data, J);
   for (int j = 4; j < 29; ++j) EXPECT_EQ(J.col(j).norm(), 0.0) << j;
   for (int j = 0; j < 4; ++j) EXPECT_GT(J.col(j).norm(), 0.0) << j;

@@ -5,6 +5,7 @@
 // rotations agree to 1e-12. The 13 FK-loss Jacobians are checked against ChainJntToJacSolver.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 #include <memory>
 #include <string>
@@ -125,7 +126,7 @@ TEST(KinematicsKdl, FkLossJacobians) {
   decltype(model)::data_type data(model);
   const KDL::Tree tree = load_tree(data_path("g1/g1_29dof_rev_1_0.urdf"));
   wbwam::pcg32 g(108);
-  Eigen::Matrix<double, 6, 29> J;
+  Eigen::Matrix<double, 6, 29> J = Eigen::Matrix<double, 6, 29>::Constant(std::nan(""));  // every entry must be written
   double worst = 0;
   for (int f : wbwam::robots::g1_fk_loss_frames::ids) {
     const std::unique_ptr<kdl_chain> owned = make_chain(tree, "pelvis", std::string(model.frame_name(f)), model);

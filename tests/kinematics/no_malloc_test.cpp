@@ -5,6 +5,8 @@
 #define EIGEN_RUNTIME_NO_MALLOC
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <unsupported/Eigen/AutoDiff>
 
@@ -43,7 +45,7 @@ TEST(KinematicsNoMalloc, CompileTimeModel) {
   const std::string_view names[] = {"left_knee_link", "torso_link"};
   const wbwam::frame_selection sel(model, names);
   const Eigen::Matrix<double, 29, 1> q = Eigen::Matrix<double, 29, 1>::Constant(0.2);
-  Eigen::Matrix<double, 6, 29> J;
+  Eigen::Matrix<double, 6, 29> J = Eigen::Matrix<double, 6, 29>::Constant(std::nan(""));  // every entry must be written
   const int knee = model.frame_id("left_knee_link");
   EXPECT_EQ(allocations_during([&] {
               wbwam::forward_kinematics(model, data, q);
