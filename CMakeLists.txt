@@ -101,30 +101,31 @@ if(WBWAM_WITH_MPI)
   endif()
 endif()
 
-# --- wbwam::instances: explicit instantiations (opt-in, see docs/build.md) ----------------
+# --- wbwam::instances, wbwam::train_instances: explicit instantiations (opt-in, docs/build.md) --
+# wbwam_add_instances(<name> DEFINE <macro> LIBS <libs...> SOURCES <files...>): a static library of
+# explicit-instantiation definitions that defines <macro> for its users (the extern declarations).
+function(wbwam_add_instances name)
+  cmake_parse_arguments(ARG "" "DEFINE" "LIBS;SOURCES" ${ARGN})
+  add_library(wbwam_${name} STATIC ${ARG_SOURCES})
+  add_library(wbwam::${name} ALIAS wbwam_${name})
+  target_link_libraries(wbwam_${name} PUBLIC ${ARG_LIBS})
+  target_compile_definitions(wbwam_${name} PUBLIC ${ARG_DEFINE}=1)
+  set_target_properties(wbwam_${name} PROPERTIES EXPORT_NAME ${name} POSITION_INDEPENDENT_CODE ON)
+  if(PROJECT_IS_TOP_LEVEL)
+    target_compile_options(wbwam_${name} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  endif()
+  set(WBWAM_EXPORTED ${WBWAM_EXPORTED} wbwam_${name} PARENT_SCOPE)
+endfunction()
 if(WBWAM_BUILD_INSTANCES)
-  add_library(wbwam_instances STATIC src/instances/nn.cpp src/instances/mot_float.cpp src/instances/mot_double.cpp)
-  add_library(wbwam::instances ALIAS wbwam_instances)
-  target_link_libraries(wbwam_instances PUBLIC wbwam)
-  target_compile_definitions(wbwam_instances PUBLIC WBWAM_EXTERN_TEMPLATES=1)
-  set_target_properties(wbwam_instances PROPERTIES EXPORT_NAME instances POSITION_INDEPENDENT_CODE ON)
-  if(PROJECT_IS_TOP_LEVEL)
-    target_compile_options(wbwam_instances PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  # The MoT, its inference engine and the nn modules for float and double.
+  wbwam_add_instances(instances DEFINE WBWAM_EXTERN_TEMPLATES LIBS wbwam
+                      SOURCES src/instances/nn.cpp src/instances/mot_float.cpp src/instances/mot_double.cpp)
+  # The trainer and the trained policy at float, for the programs that link wbwam::yaml and
+  # wbwam::json (the trainer's configuration and logs).
+  if(TARGET wbwam_yaml AND TARGET wbwam_json)
+    wbwam_add_instances(train_instances DEFINE WBWAM_EXTERN_TRAIN_TEMPLATES LIBS wbwam_instances wbwam_yaml wbwam_json
+                        SOURCES src/instances/train_float.cpp)
   endif()
-  list(APPEND WBWAM_EXPORTED wbwam_instances)
-endif()
-# wbwam::train_instances: the trainer and the trained policy at float (src/instances/train_float.cpp),
-# for the programs that link wbwam::yaml and wbwam::json (the trainer's configuration and logs).
-if(WBWAM_BUILD_INSTANCES AND TARGET wbwam_yaml AND TARGET wbwam_json)
-  add_library(wbwam_train_instances STATIC src/instances/train_float.cpp)
-  add_library(wbwam::train_instances ALIAS wbwam_train_instances)
-  target_link_libraries(wbwam_train_instances PUBLIC wbwam_instances wbwam_yaml wbwam_json)
-  target_compile_definitions(wbwam_train_instances PUBLIC WBWAM_EXTERN_TRAIN_TEMPLATES=1)
-  set_target_properties(wbwam_train_instances PROPERTIES EXPORT_NAME train_instances POSITION_INDEPENDENT_CODE ON)
-  if(PROJECT_IS_TOP_LEVEL)
-    target_compile_options(wbwam_train_instances PRIVATE -Wall -Wextra -Wpedantic -Werror)
-  endif()
-  list(APPEND WBWAM_EXPORTED wbwam_train_instances)
 endif()
 
 # --- install + export ---------------------------------------------------------------------
