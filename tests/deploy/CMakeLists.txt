@@ -70,5 +70,5 @@ if(TARGET g1_deploy_sim AND TARGET wbwam_train)
   set_tests_properties(g1_deploy_sim_guidance_needs_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
 endif()
 wbwam_add_test(test_deploy_precise_clock SOURCES precise_clock_test.cpp)
-# The whole loop (deploy/closed_loop.hpp) on plants with a known answer; runs about 8 s of real time.
-wbwam_add_test(test_deploy_closed_loop SOURCES closed_loop_test.cpp)
+# The whole loop (deploy/closed_loop.hpp) on plants with a known answer; runs about 11 s of real time.
+wbwam_add_test(test_deploy_closed_loop SOURCES closed_loop_test.cpp LIBS wbwam_test_alloc_counter)

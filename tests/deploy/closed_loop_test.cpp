@@ -2,13 +2,15 @@
 // The whole deployment loop (deploy/closed_loop.hpp) on plants with a known answer: an ideal
 // position servo tracks a constant chunk exactly (every chunk succeeds); the same servo with a fixed
 // 0.2 rad knee offset gives exactly that joint error and the ankle's FK displacement as the link
-// error (every chunk fails the 50 mm rule); a predictor of NaN chunks never reaches the motors.
-// Bad configurations name the field. Each run takes its simulated seconds in real time.
+// error (every chunk fails the 50 mm rule); a predictor of NaN chunks never reaches the motors; after
+// start-up neither the 500 Hz writer thread nor the 50 Hz control thread allocates. Bad
+// configurations name the field. Each run takes its simulated seconds in real time.
 #include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "alloc_counter.hpp"
 #include "wbwam/deploy/closed_loop.hpp"
 #include "wbwam/kinematics/forward_kinematics.hpp"
 #include "wbwam/robots/g1.hpp"
@@ -134,6 +136,51 @@ TEST(ClosedLoop, AKneeOffsetIsTheJointErrorAndMovesOnlyTheAnkleLink) {
   ASSERT_FALSE(r.chunks.empty());
   EXPECT_EQ(r.successes, 0);
   for (const auto& c : r.chunks) EXPECT_NEAR(c.max_link_error_m, moved, 1e-6);
+}
+
+// What each real-time thread allocated between its 10th cycle and its last.
+struct thread_allocations {
+  long calls = 0, at_10th = -1, last = -1;
+  void record() noexcept {
+    const long n = wbwam::test::thread_allocation_count();
+    if (++calls == 10) at_10th = n;
+    last = n;
+  }
+};
+
+// The servo plant, recording the writer thread's allocations (apply runs in the 500 Hz body).
+struct recording_plant : servo_plant {
+  thread_allocations* writer;
+  recording_plant(const body_vector<double>& q0, thread_allocations* w) : servo_plant(q0), writer(w) {}
+  int apply(const wbwam::deploy::unitree::low_cmd& cmd) noexcept {
+    writer->record();
+    return servo_plant::apply(cmd);
+  }
+};
+
+// The reference tracker, recording the control thread's allocations (update runs in the 50 Hz body).
+struct recording_tracker {
+  joint_pd_tracker<double> pd;
+  thread_allocations* control;
+  void update(const motion_window<double>& w, const robot_state<double>& s, joint_targets<double>& out) {
+    control->record();
+    pd.update(w, s, out);
+  }
+};
+static_assert(TrackingController<recording_tracker, double>);
+
+TEST(ClosedLoop, TheWriterAndControlThreadsDoNotAllocateAfterStartUp) {
+  const body_vector<double> q0 = default_pose();
+  thread_allocations writer, control;
+  recording_plant plant(q0, &writer);
+  fixed_pose_predictor predictor = holding(q0);  // allocates on the inference thread (Eigen::MatrixXd)
+  const closed_loop_report r = run_closed_loop(predictor, plant, q0, three_seconds(), recording_tracker{{}, &control});
+  ASSERT_GT(r.chunks.size(), 0u);
+  ASSERT_GT(writer.calls, 1000);
+  ASSERT_GT(control.calls, 100);  // the tracker runs once the first chunk is in
+  EXPECT_EQ(writer.last, writer.at_10th) << "the 500 Hz writer thread allocated";
+  EXPECT_EQ(control.last, control.at_10th) << "the 50 Hz control thread allocated";
+  EXPECT_GT(predictor.calls, 2);
 }
 
 TEST(ClosedLoop, NonFiniteChunksNeverReachTheMotors) {

@@ -8,6 +8,8 @@ namespace wbwam::test {
 
 /// Calls of any form of the global operator new (plain, array, aligned, nothrow) so far.
 long allocation_count();
+/// The same, made by the calling thread only (for the real-time threads of a multi-threaded loop).
+long thread_allocation_count();
 
 /// How many operator-new calls `f()` made.
 template <class F>
