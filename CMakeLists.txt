@@ -9,6 +9,10 @@ include(CMakePackageConfigHelpers)
 option(WBWAM_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(WBWAM_BUILD_EXAMPLES "Build the examples and the wbwam tool" ${PROJECT_IS_TOP_LEVEL})
 option(WBWAM_BUILD_BENCHMARKS "Build the Google Benchmark binaries (opt-in)" OFF)
+# The sanitizer stage of scripts/test.sh builds only the examples that a ctest runs: building the
+# others (video_rollout, train_representations, vision_reach) under AddressSanitizer checks nothing
+# the Release stages do not.
+option(WBWAM_EXAMPLES_UNDER_TEST_ONLY "Build only the examples whose runs are ctests" OFF)
 option(WBWAM_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(WBWAM_WITH_URDF "Provide wbwam::urdf (needs urdfdom)" ON)
 # wbwam::instances: the MoT, its inference engine and the nn modules for float and double compiled

@@ -33,9 +33,10 @@ cmake --build build-clang -j"$jobs"
 stage "g++ AddressSanitizer + UBSan"
 san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
 # -g1 (line tables: enough for the sanitizers' stack traces, without var-tracking's second pass over
-# the unrolled kernels); the kinematics tests at -O0 (see WBWAM_KINEMATICS_TESTS_O0).
+# the unrolled kernels); the kinematics tests at -O0 (see WBWAM_KINEMATICS_TESTS_O0); only the examples that
+# a ctest runs (WBWAM_EXAMPLES_UNDER_TEST_ONLY).
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="" -DCMAKE_CXX_FLAGS="-O1 -g1 $san" \
-  -DCMAKE_EXE_LINKER_FLAGS="$san" -DWBWAM_KINEMATICS_TESTS_O0=ON $launcher >/dev/null
+  -DCMAKE_EXE_LINKER_FLAGS="$san" -DWBWAM_KINEMATICS_TESTS_O0=ON -DWBWAM_EXAMPLES_UNDER_TEST_ONLY=ON $launcher >/dev/null
 cmake --build build-asan -j"$jobs"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   LSAN_OPTIONS=suppressions="$PWD/../scripts/lsan.supp" \
