@@ -75,8 +75,8 @@ std::string concat(Args&&... args) {
 #define WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(...) static_assert(true)
 #endif
 
-/// The same for the trainer's class templates at float (train::trainer, train::policy and
-/// train::run_stages), which need yaml-cpp and nlohmann-json: WBWAM_EXTERN_TRAIN_TEMPLATES, defined
+/// The same for the trainer's class templates at float (train::trainer and train::policy), which
+/// need yaml-cpp and nlohmann-json: WBWAM_EXTERN_TRAIN_TEMPLATES, defined
 /// for its users by the instantiation library wbwam::train_instances (docs/build.md).
 #ifdef WBWAM_EXTERN_TRAIN_TEMPLATES
 #define WBWAM_EXTERN_TEMPLATE_FLOAT(...) extern template class __VA_ARGS__<float>

@@ -26,7 +26,7 @@ struct servo_plant {
   body_vector<double> offset = body_vector<double>::Zero();
   robot_state<double> s;
   long non_finite_commands = 0, steps = 0;
-  explicit servo_plant(const body_vector<double>& q0) { s.q = q0 + offset; }
+  explicit servo_plant(const body_vector<double>& q0) { s.q = q0; }
   robot_state<double> state() const noexcept { return s; }
   int apply(const wbwam::deploy::unitree::low_cmd& cmd) noexcept {
     for (std::size_t k = 0; k < g1::body_dof; ++k) {

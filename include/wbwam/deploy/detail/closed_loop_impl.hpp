@@ -18,14 +18,15 @@
 namespace wbwam::deploy {
 namespace detail {
 
-// The chunk source on the inference thread, made real-time (CPU 0) on its first call.
+// The chunk source on the inference thread, made real-time (`request`) on its first call.
 template <class Source>
 struct inference_thread_source {
   Source* src;
   bool realtime = false, first = true;
+  realtime_request request;
   realtime_status status;
   void operator()(std::uint64_t id, chunk_buffer& out) {
-    if (first && realtime) status = make_thread_realtime({0, 0, true});
+    if (first && realtime) status = make_thread_realtime(request);
     first = false;
     (*src)(id, out);
   }
@@ -73,7 +74,13 @@ closed_loop_report run_closed_loop(Predictor& predictor, Plant& plant, const bod
   const double t_start = clock.now();
   predictor_chunk_source<Predictor> source(predictor, config.tasks.empty() ? std::vector<std::string>{""} : config.tasks,
                                            plant.state());
-  detail::inference_thread_source<predictor_chunk_source<Predictor>> isource{&source, config.realtime, true, {}};
+  closed_loop_report report;
+  const int last_cpu = std::max(1, int(std::thread::hardware_concurrency())) - 1;
+  report.writer_request = {80, last_cpu, true};
+  report.control_request = {70, last_cpu, true};
+  report.inference_request = {0, 0, true};  // CPU 0, normal class
+  detail::inference_thread_source<predictor_chunk_source<Predictor>> isource{&source, config.realtime, true,
+                                                                             report.inference_request, {}};
   chunk_scheduler sched(isource, clock);
   joint_targets<double> hold;
   hold.q = q0;
@@ -90,11 +97,6 @@ closed_loop_report run_closed_loop(Predictor& predictor, Plant& plant, const bod
   const std::size_t writer_cycles = std::size_t(total_seconds / 0.002);
   loop_timing writer_timing(writer_cycles + 16), control_timing(std::size_t(total_seconds * 50) + 16);
   sample_series boundary_jumps(std::size_t(total_seconds) + 16), row_steps(std::size_t(total_seconds * 20) + 16);
-  const int last_cpu = std::max(1, int(std::thread::hardware_concurrency())) - 1;
-  closed_loop_report report;
-  report.writer_request = {80, last_cpu, true};
-  report.control_request = {70, last_cpu, true};
-  report.inference_request = {0, 0, true};
 
   // Tracking error against the commanded motion (writer thread, after settle_s).
   std::array<double, 29> joint_sq{};
@@ -164,7 +166,10 @@ closed_loop_report run_closed_loop(Predictor& predictor, Plant& plant, const bod
   };
   run_periodic(clock, 0.002, stop, writer_cycles, [&](double t) {
     if (targets.pop_latest(in)) writer.set_target(in, t);
-    if (commanded.pop_latest(ref)) have_ref = true;
+    if (commanded.pop_latest(ref)) {  // a new commanded row (50 Hz): its FK once
+      have_ref = true;
+      forward_kinematics(fk_model, fk_reference, ref.q, robots::g1_fk_loss_frames{});
+    }
     const robot_state<double> s = plant.state();
     writer.set_state(s, t);
     if (scheduler_fault.load(std::memory_order_acquire) && !writer.latched()) writer.raise_fault(fault_external, t);
@@ -179,7 +184,6 @@ closed_loop_report run_closed_loop(Predictor& predictor, Plant& plant, const bod
         report.joint_max_rad[k] = std::max(report.joint_max_rad[k], std::abs(e));
       }
       forward_kinematics(fk_model, fk_measured, now.q, robots::g1_fk_loss_frames{});
-      forward_kinematics(fk_model, fk_reference, ref.q, robots::g1_fk_loss_frames{});
       if (ref.chunk != current.chunk) {
         close_window();
         current = detail::chunk_window{ref.chunk, t, t, 0, true, 0.0};
