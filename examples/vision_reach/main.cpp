@@ -65,22 +65,22 @@ int main(int argc, char** argv) {
   int video = 1;
   CLI::App app{"vision_reach: the vision reach tasks end to end (docs/vision.md); writes <out>/evaluation.json and "
                "rollout strips"};
-  app.add_option("out", out, "output folder")->capture_default_str();
-  app.add_option("--pretrain", pre_steps, "Stage I steps on the 3:1:1 mixture (0: none)")->capture_default_str()->check(CLI::Range(0L, 10000000L));
-  app.add_option("--post", post_steps, "reach post-training steps")->capture_default_str()->check(CLI::Range(0L, 10000000L));
-  app.add_option("--demos", n_train, "training placements")->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1000000)));
-  app.add_option("--held", n_held, "held-out placements (seed + 1000)")->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(100000)));
-  app.add_option("--seed", seed, "seed of the training placements and of the training")->capture_default_str();
+  app.option_defaults()->always_capture_default();
+  app.add_option("out", out, "output folder");
+  app.add_option("--pretrain", pre_steps, "Stage I steps on the 3:1:1 mixture (0: none)")->check(CLI::Range(0L, 10000000L));
+  app.add_option("--post", post_steps, "reach post-training steps")->check(CLI::Range(0L, 10000000L));
+  app.add_option("--demos", n_train, "training placements")->check(CLI::Range(std::size_t(1), std::size_t(1000000)));
+  app.add_option("--held", n_held, "held-out placements (seed + 1000)")
+      ->check(CLI::Range(std::size_t(1), std::size_t(100000)));
+  app.add_option("--seed", seed, "seed of the training placements and of the training");
   app.add_option("--latent", latent, "latent channels of the patch encoder (192 = 8*8*3: lossless)")
-      ->capture_default_str()
       ->check(CLI::Range(1L, 4096L));
-  app.add_option("--width", width, "video and action expert width")->capture_default_str()->check(CLI::Range(8L, 1024L));
-  app.add_option("--threads", threads, "training threads (0: all cores)")->capture_default_str()->check(CLI::Range(0L, 256L));
-  app.add_option("--stride", stride, "window stride of the post-training stage")->capture_default_str()->check(CLI::Range(1L, 64L));
-  app.add_option("--batch", batch, "batch size of both stages")->capture_default_str()->check(CLI::Range(1L, 4096L));
-  app.add_option("--lr", lr, "post-training learning rate")->capture_default_str()->check(CLI::Range(1e-8, 1.0));
+  app.add_option("--width", width, "video and action expert width")->check(CLI::Range(8L, 1024L));
+  app.add_option("--threads", threads, "training threads (0: all cores)")->check(CLI::Range(0L, 256L));
+  app.add_option("--stride", stride, "window stride of the post-training stage")->check(CLI::Range(1L, 64L));
+  app.add_option("--batch", batch, "batch size of both stages")->check(CLI::Range(1L, 4096L));
+  app.add_option("--lr", lr, "post-training learning rate")->check(CLI::Range(1e-8, 1.0));
   app.add_option("--video", video, "1: train with the frames; 0: a text + proprio policy, evaluated in no_video mode")
-      ->capture_default_str()
       ->check(CLI::IsMember({0, 1}));
   CLI11_PARSE(app, argc, argv);
   const bool use_video = video == 1;
