@@ -30,7 +30,30 @@ option(WBWAM_BUILD_INSTANCES "Build wbwam::instances, the big templates compiled
 # The sanitizer stage of scripts/test.sh compiles the kinematics and FK-loss tests (and the CLI's
 # fk commands) at -O0: at -O1 under AddressSanitizer the fully unrolled FK kernels cost minutes per
 # translation unit, at -O0 about half, and those tests run in well under a second either way.
-option(WBWAM_KINEMATICS_TESTS_O0 "Build the kinematics/FK-loss tests and the CLI's fk commands at -O0" OFF)
+option(WBWAM_KINEMATICS_TESTS_O0 "Build the kinematics/FK-loss tests, the CLI's fk commands and G1's FK-loss instantiation at -O0" OFF)
+
+# Target flags of everything this build compiles itself: the instantiation libraries, the tests,
+# the examples, the tools (docs/build.md "Vector extensions"). The default builds for this machine
+# (AVX2/FMA, AVX-512 where present): Eigen's products and the packed kernels use the widest vectors
+# the flags allow, which makes the training step and the denoise several times faster than the
+# compiler's baseline (SSE2). -ffp-contract=off: no a*b+c fused by the compiler, so that two code
+# paths that compute the same sums in the same order agree bit for bit (the tests assert several
+# such equalities; the GEMM kernels use FMA explicitly either way). "" builds portable binaries.
+# The header-only target takes no flags; the instantiation libraries pass theirs on to whoever
+# links them, since Eigen's alignment (and so its allocator and the layout of fixed-size members)
+# depends on them and must agree across a program.
+set(WBWAM_ARCH_FLAGS "-march=native;-ffp-contract=off" CACHE STRING "Target flags of the project's own programs and instantiation libraries (\"\": the compiler's baseline)")
+if(PROJECT_IS_TOP_LEVEL)
+  add_compile_options(${WBWAM_ARCH_FLAGS})
+endif()
+# GCC 12 reports its own AVX-512 intrinsics (the self-initialised _mm512_undefined_ps that Eigen's
+# transposes use) as (maybe-)uninitialized after inlining, in the system header itself: GCC bug
+# 105593, fixed in GCC 13. With target flags those two warnings are off for GCC < 13 (clang++, in the
+# sanitizer stage of scripts/test.sh, still checks uninitialised uses with -Werror).
+set(WBWAM_ARCH_WARNINGS "")
+if(WBWAM_ARCH_FLAGS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  set(WBWAM_ARCH_WARNINGS -Wno-maybe-uninitialized -Wno-uninitialized)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
@@ -114,16 +137,21 @@ function(wbwam_add_instances name)
   add_library(wbwam::${name} ALIAS wbwam_${name})
   target_link_libraries(wbwam_${name} PUBLIC ${ARG_LIBS})
   target_compile_definitions(wbwam_${name} PUBLIC ${ARG_DEFINE}=1)
+  target_compile_options(wbwam_${name} PUBLIC ${WBWAM_ARCH_FLAGS})  # see WBWAM_ARCH_FLAGS
   set_target_properties(wbwam_${name} PROPERTIES EXPORT_NAME ${name} POSITION_INDEPENDENT_CODE ON)
   if(PROJECT_IS_TOP_LEVEL)
-    target_compile_options(wbwam_${name} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+    target_compile_options(wbwam_${name} PRIVATE -Wall -Wextra -Wpedantic -Werror ${WBWAM_ARCH_WARNINGS})
   endif()
   set(WBWAM_EXPORTED ${WBWAM_EXPORTED} wbwam_${name} PARENT_SCOPE)
 endfunction()
 if(WBWAM_BUILD_INSTANCES)
-  # The MoT, its inference engine and the nn modules for float and double.
+  # The MoT, its inference engine and the nn modules for float and double; G1's FK loss.
   wbwam_add_instances(instances DEFINE WBWAM_EXTERN_TEMPLATES LIBS wbwam
-                      SOURCES src/instances/nn.cpp src/instances/mot_float.cpp src/instances/mot_double.cpp)
+                      SOURCES src/instances/nn.cpp src/instances/mot_float.cpp src/instances/mot_double.cpp
+                              src/instances/fk_loss_g1.cpp)
+  if(WBWAM_KINEMATICS_TESTS_O0)  # the sanitizer build: see the option above
+    set_source_files_properties(src/instances/fk_loss_g1.cpp PROPERTIES COMPILE_OPTIONS -O0)
+  endif()
   # The trainer and the trained policy at float, for the programs that link wbwam::yaml and
   # wbwam::json (the trainer's configuration and logs).
   if(TARGET wbwam_yaml AND TARGET wbwam_json)

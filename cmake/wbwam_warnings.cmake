@@ -1,5 +1,5 @@
 # Warnings for everything this project compiles itself (never forced on consumers).
-set(WBWAM_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+set(WBWAM_WARNINGS -Wall -Wextra -Wpedantic -Werror ${WBWAM_ARCH_WARNINGS})  # WBWAM_ARCH_WARNINGS: CMakeLists.txt
 # Location of the shipped data (URDFs, motion clips) for tests and examples in the build tree.
 set(WBWAM_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 # wbwam_target_defaults(target): the project's own programs (tests, examples, tools) compile with the

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test: g++ (Release, -Werror; the tests at -O1, docs/build.md) with the benchmarks compiled,
-# clang++ (-Werror), one g++ run under AddressSanitizer + UBSan, and the libFuzzer targets for a
-# short time each. Prints the time of each stage at the end.
+# clang++ (-Werror) under AddressSanitizer + UBSan, and the libFuzzer targets for a short time each.
+# Prints the time of each stage at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)
@@ -25,28 +25,26 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_BENCHMARKS=ON $laun
 cmake --build build -j"$jobs"
 (cd build && ctest -j"$jobs" --output-on-failure)
 
-stage "clang++ Release"
-cmake -S . -B build-clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release $launcher >/dev/null
-cmake --build build-clang -j"$jobs"
-(cd build-clang && ctest -j"$jobs" --output-on-failure -LE packaging)
-
-stage "g++ AddressSanitizer + UBSan"
+stage "clang++ AddressSanitizer + UBSan"
+# One clang++ build with both sanitizers stands for what were two stages (a clang++ Release build
+# and a g++ sanitizer build; docs/build.md "CI time"): clang++'s warnings (-Werror) and every test,
+# the compile-fail ones included, under ASan, LSan and UBSan. -O1 -g1 (line tables: enough for the
+# sanitizers' stack traces); the kinematics tests at -O0 (see WBWAM_KINEMATICS_TESTS_O0); only the
+# examples that a ctest runs (WBWAM_EXAMPLES_UNDER_TEST_ONLY).
 san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-# -g1 (line tables: enough for the sanitizers' stack traces, without var-tracking's second pass over
-# the unrolled kernels); the kinematics tests at -O0 (see WBWAM_KINEMATICS_TESTS_O0); only the examples that
-# a ctest runs (WBWAM_EXAMPLES_UNDER_TEST_ONLY).
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="" -DCMAKE_CXX_FLAGS="-O1 -g1 $san" \
-  -DCMAKE_EXE_LINKER_FLAGS="$san" -DWBWAM_KINEMATICS_TESTS_O0=ON -DWBWAM_EXAMPLES_UNDER_TEST_ONLY=ON $launcher >/dev/null
+cmake -S . -B build-asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="" \
+  -DCMAKE_CXX_FLAGS="-O1 -g1 $san" -DCMAKE_EXE_LINKER_FLAGS="$san" -DWBWAM_KINEMATICS_TESTS_O0=ON \
+  -DWBWAM_EXAMPLES_UNDER_TEST_ONLY=ON $launcher >/dev/null
 cmake --build build-asan -j"$jobs"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   LSAN_OPTIONS=suppressions="$PWD/../scripts/lsan.supp" \
-  ctest -j"$jobs" --output-on-failure -LE "packaging|compile_fail")
+  ctest -j"$jobs" --output-on-failure -LE packaging)
 
 stage "clang++ libFuzzer"
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DWBWAM_BUILD_FUZZERS=ON \
   -DWBWAM_BUILD_TESTS=OFF -DWBWAM_BUILD_EXAMPLES=OFF -DWBWAM_BUILD_INSTANCES=OFF -DWBWAM_FUZZ_SECONDS="${WBWAM_FUZZ_SECONDS:-20}" $launcher >/dev/null
 cmake --build build-fuzz -j"$jobs"
-(cd build-fuzz && ctest --output-on-failure -L fuzz)
+(cd build-fuzz && ctest -j"$jobs" --output-on-failure -L fuzz)  # one process per fuzzer
 stage ""
 printf 'stage times:\n%s' "$summary"
 echo "all test stages passed in $((SECONDS - start)) s"

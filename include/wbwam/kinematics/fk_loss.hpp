@@ -280,3 +280,16 @@ vector3<Scalar> rotation_angle_squared_gradient(const matrix3<Scalar>& R_hat, co
 }  // namespace wbwam
 
 #include "wbwam/kinematics/detail/fk_loss_impl.hpp"
+
+#ifdef WBWAM_EXTERN_TEMPLATES
+#include "wbwam/robots/g1.hpp"
+namespace wbwam {
+// G1's FK loss (the default model, double) is compiled once in wbwam::instances
+// (src/instances/fk_loss_g1.cpp; config.hpp, docs/build.md): its unrolled kernels are the most
+// expensive code a training-step translation unit would otherwise instantiate.
+extern template class fk_loss_model<robots::g1<double>>;
+extern template struct fk_loss_data<robots::g1<double>>;
+extern template fk_loss_result<double, fk_group_count> fk_loss_value_and_gradient(
+    const fk_loss_model<robots::g1<double>>&, fk_loss_data<robots::g1<double>>&, const fk_loss_batch<double>&, double*);
+}  // namespace wbwam
+#endif
