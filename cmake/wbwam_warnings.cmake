@@ -4,8 +4,8 @@ set(WBWAM_WARNINGS -Wall -Wextra -Wpedantic -Werror ${WBWAM_ARCH_WARNINGS})  # W
 set(WBWAM_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 # wbwam_target_defaults(target): the project's own programs (tests, examples, tools) compile with the
 # warnings above and link the pre-compiled instantiations (wbwam::instances, when built), so the MoT
-# and the nn modules are not instantiated again in each of them. The benchmarks, built for the
-# host's vector extensions, do not.
+# and the nn modules are not instantiated again in each of them. The benchmarks, whose target flags
+# may differ from the libraries' (WBWAM_NN_BENCH_ARCH), do not.
 function(wbwam_target_defaults target)
   target_compile_options(${target} PRIVATE ${WBWAM_WARNINGS})
   if(TARGET wbwam::instances)
