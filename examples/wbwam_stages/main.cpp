@@ -31,7 +31,7 @@ struct options {
   std::string out = "wbwam_stages_out", data = std::string(WBWAM_DATA_DIR) + "/g1_motions";
   std::string configs = WBWAM_CONFIG_DIR;
   bool quick = false;
-  std::array<long, 3> steps{400, 1200, 48000};  // the presets: 400, 400, 800 (README: measured)
+  std::array<long, 3> steps{400, 1200, 72000};  // the presets: 400, 400, 800 (README: measured)
   std::string stage3_lr = "3e-3";  // the preset: 1e-3 (README: chosen on the validation split)
   long batch = -1, eval_stride = 4, action_dim = 64, layers = 2;
   std::string representation = "relative";  // README: measured against the reference's "absolute"
@@ -52,7 +52,7 @@ train::stage_config stage_config(const options& o, int s, const char* file) {
   std::vector<std::string> set;
   if (o.steps[std::size_t(s)] >= 0) set.push_back("steps=" + std::to_string(o.steps[std::size_t(s)]));
   if (s == 0) set.emplace_back("sources={text_body: 1, hand: 1}");
-  if (s == 2) set.emplace_back("checkpoint_interval=6000");  // 8 checkpoints of the 48 000 steps, not 240
+  if (s == 2) set.emplace_back("checkpoint_interval=9000");  // 8 checkpoints of the 72 000 steps, not 360
   if (o.quick) set.insert(set.end(), {"steps=6", "batch_size=4", "checkpoint_interval=0", "log_interval=3"});
   set.push_back("actions.representation=" + o.representation);
   if (s == 2 && !o.stage3_lr.empty()) set.push_back("optimizer.lr=" + o.stage3_lr);
