@@ -130,6 +130,10 @@ void equivalence(train::mpi_communicator& comm, const fs::path& root) {
       same = std::abs(a.rows[i][1] - b.rows[i][1]) <= 1e-5 * std::abs(b.rows[i][1]);  // column 1: loss
     check(same, "the CSV's loss of every step is the 1-process loss (rel. 1e-5)");
   }
+  // Every rank reads rank 0's 1-process checkpoint next: wait until rank 0 has written it (without
+  // this barrier rank 1 could get there first; seen under AddressSanitizer, where the ranks' speeds
+  // differ more).
+  comm.barrier();
   // Resume with another number of ranks: the 1-process checkpoint of step 2 on 2 ranks ...
   {
     std::FILE* log2 = std::tmpfile();
