@@ -28,8 +28,9 @@ else()
 endif()
 option(WBWAM_BUILD_INSTANCES "Build wbwam::instances, the big templates compiled once" ${_wbwam_instances_default})
 # The sanitizer stage of scripts/test.sh compiles the kinematics and FK-loss tests (and the CLI's
-# fk commands) at -O0: at -O1 under AddressSanitizer the fully unrolled FK kernels cost minutes per
-# translation unit, at -O0 about half, and those tests run in well under a second either way.
+# fk commands, and G1's FK-loss instantiation in wbwam::instances) at -O0: at -O1 under
+# AddressSanitizer the fully unrolled FK kernels cost minutes per translation unit, at -O0 about
+# half, and those tests run in well under a second either way.
 option(WBWAM_KINEMATICS_TESTS_O0 "Build the kinematics/FK-loss tests, the CLI's fk commands and G1's FK-loss instantiation at -O0" OFF)
 
 # Target flags of everything this build compiles itself: the instantiation libraries, the tests,
