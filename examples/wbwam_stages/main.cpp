@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
     const auto t_eval = std::chrono::steady_clock::now();
     train::policy_options po;
     po.denoise_steps = std::size_t(ec.denoise_steps);
+    po.noise_scale = ec.noise_scale;
     train::policy<float> policy(stages.back().checkpoint, po);
     eval::evaluation_options eo;
     eo.executed_steps = ec.executed_steps, eo.samples = ec.samples, eo.seed = ec.seed;

@@ -537,3 +537,28 @@ TEST(InferencePolicies, HeunIdmOnLinearGridsEqualsHandWrittenLoops) {
   EXPECT_THROW(eng.run(inference_mode::video_rollout, f.inputs(), linear_schedule(3), linear_schedule(4), 17, r),
                wbwam::error);
 }
+
+TEST(InferencePolicies, ActionNoiseScaleIntegratesFromTheScaledNoise) {
+  // τ·ε as the initial chunk, then the same Euler loop over the cached action steps (written out here).
+  fixture f;
+  for (const double tau : {0.0, 0.5, 1.0}) {
+    inference_engine<double> eng(f.net);
+    eng.set_action_noise_scale(tau);
+    inference_result<double> r;
+    eng.run(inference_mode::no_video, f.inputs(), opts(), r);
+    typename mot<double>::workspace ws_v, ws_a;
+    action_cache<double> cache;
+    f.net.prefill_no_video(ws_v, cache, f.text, f.proprio);
+    matrix<double> x = tau * f.noise(f.ta, f.net.config().action_channels, opts().seed), v(x.rows(), x.cols());
+    const shifted_schedule s(opts().action_steps, opts().action_shift);
+    for (std::size_t i = 0; i < s.steps(); ++i) {
+      f.net.action_step(ws_a, cache, x, model_timestep(s.sigma(i)), nullptr, v);
+      x += (s.sigma(i + 1) - s.sigma(i)) * v;
+    }
+    EXPECT_EQ((r.action - x).cwiseAbs().maxCoeff(), 0.0) << "tau " << tau;
+  }
+  inference_engine<double> eng(f.net);
+  EXPECT_THROW(eng.set_action_noise_scale(-0.1), wbwam::error);
+  EXPECT_THROW(eng.set_action_noise_scale(std::nan("")), wbwam::error);
+  EXPECT_EQ(eng.action_noise_scale(), 1.0);
+}

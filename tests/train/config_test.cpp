@@ -58,6 +58,7 @@ void expect_reference_common(const stage_config& c) {
   EXPECT_EQ(c.eval.denoise_steps, 20);
   EXPECT_EQ(c.eval.executed_steps, 20);
   EXPECT_EQ(c.eval.success_threshold_mm, 50.0);
+  EXPECT_EQ(c.eval.noise_scale, 1.0);
   // The member defaults are the same reference values: a preset restates them.
   const stage_config ref = reference_stage_config(c.stage);
   EXPECT_EQ(c.optimizer.beta2, ref.optimizer.beta2);
@@ -133,6 +134,7 @@ TEST(TrainConfig, BadKeysAndValuesNameTheKeyFileAndLine) {
   EXPECT_TRUE(contains(err("flow:\n  time_sampler: beta\n"), "key 'flow.time_sampler': expected one of shifted, uniform, logit_normal, got 'beta'"));
   EXPECT_TRUE(contains(err("stats:\n  mode: q02/q98\n"), "key 'stats.mode': normalization mode: expected one of raw,"));
   EXPECT_TRUE(contains(err("eval:\n  executed_steps: 33\n"), "key 'eval.executed_steps': expected an integer in [1, 32], got 33"));
+  EXPECT_TRUE(contains(err("eval:\n  noise_scale: -0.5\n"), "key 'eval.noise_scale': expected a number in [0, 10], got -0.5"));
   EXPECT_TRUE(contains(err("fk_loss:\n  group_weights: {upper: 1, lower: 1}\n"), "key 'fk_loss.group_weights': missing key 'torso'"));
   EXPECT_TRUE(contains(err("fk_loss:\n  group_weights: {upper: 1, lower: 1, torso: 1, arms: 2}\n"), "key 'fk_loss.group_weights.arms': unknown key (known keys of 'fk_loss.group_weights': upper, lower, torso)"));
   EXPECT_TRUE(contains(err("fk_loss:\n  group_weights:\n    upper: 1\n    upper: 2\n"), "config x.yaml:6:5: key 'fk_loss.group_weights.upper': duplicate key"));

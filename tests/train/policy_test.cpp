@@ -281,6 +281,10 @@ TEST(Policy, EvaluatesThroughTheEvaluatorAndRefusesBadInput) {
   o.denoise_steps = 0;
   EXPECT_NE(error_of([&] { train::policy<float> q(t.checkpoint_path(2), o); }).find("denoise_steps >= 1"),
             std::string::npos);
+  o = {};
+  o.noise_scale = -1;
+  EXPECT_NE(error_of([&] { train::policy<float> q(t.checkpoint_path(2), o); }).find("noise_scale >= 0, got -1"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 
@@ -86,6 +87,14 @@ class inference_engine {
   /// the σ grid and the solver's steps stay in full precision). Applies to every later run.
   void set_timestep_precision(timestep_precision p) { tp_ = p; }
   timestep_precision timesteps() const { return tp_; }
+  /// The scale τ of the initial action noise: the chunk is integrated from τ·ε, ε ~ N(0, I) of the
+  /// seed (1, the default: the reference's sampling; 0: the deterministic flow from the prior's
+  /// mean; docs/model.md "Noise scale"). Applies to every later run.
+  void set_action_noise_scale(double tau) {
+    WBWAM_CHECK(std::isfinite(tau) && tau >= 0, "inference: expected a finite action noise scale >= 0, got ", tau);
+    noise_scale_ = tau;
+  }
+  double action_noise_scale() const { return noise_scale_; }
   /// The network calls of the last run.
   const inference_calls& last_calls() const { return calls_; }
 
@@ -126,6 +135,7 @@ class inference_engine {
     out.action.resize(ta, c.action_channels);
     auto xa = backend::map_chunk(out.action);
     fill_standard_normal<backend>(xa, seed);
+    if (noise_scale_ != 1.0) out.action *= static_cast<Scalar>(noise_scale_);
     auto& wa = ode_registers(wa_, xa.shape);
     std::optional<typename backend::const_view> mask_a;
     if (in.action_mask) {
@@ -243,6 +253,7 @@ class inference_engine {
   std::optional<shifted_schedule> sched_a_, sched_v_, sched_r_;
   inference_calls calls_;
   timestep_precision tp_ = timestep_precision::exact;
+  double noise_scale_ = 1.0;
 };
 
 WBWAM_EXTERN_TEMPLATE_FLOAT_DOUBLE(inference_engine);

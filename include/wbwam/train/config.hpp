@@ -80,6 +80,7 @@ struct eval_config {             // docs/eval.md
   double success_threshold_mm = 50.0;
   int executed_steps = 20;
   long interval = 0;             ///< evaluate every n steps (0 = at the end only; `eval_every`)
+  double noise_scale = 1.0;      ///< τ of the policy's initial noise τ·ε (train::policy_options::noise_scale)
   friend bool operator==(const eval_config&, const eval_config&) = default;
 };
 

@@ -41,6 +41,8 @@ struct policy_options {
   double shift = 5.0;              ///< shift of the action grid (Fast-WAM b.1)
   /// exact, or bfloat16 model timesteps as the reference's bf16 inference (§b.10 "Time in bf16")
   timestep_precision timesteps = timestep_precision::exact;
+  /// τ: the chunk is integrated from τ·ε (1: the reference's sampling; inference_engine::set_action_noise_scale)
+  double noise_scale = 1.0;
 };
 
 /// A trained g1_wuji_layout policy of a float or double MoT.

@@ -229,6 +229,7 @@ inline const std::vector<leaf>& leaves() {
       {"eval.seed", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.seed = read_unsigned(n, p); }},
       {"eval.success_threshold_mm", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.success_threshold_mm = read_number(n, p, 0, 10000, true); }},
       {"eval.executed_steps", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.executed_steps = int(read_integer(n, p, 1, 32)); }},
+      {"eval.noise_scale", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.noise_scale = read_number(n, p, 0, 10); }},
       {"eval.interval", [](stage_config& c, const YAML::Node& n, const place& p) { c.eval.interval = long(read_integer(n, p, 0, 1'000'000'000)); }},
       {"actions.representation", [](stage_config& c, const YAML::Node& n, const place& p) { c.actions.representation = read_choice(n, p, {"absolute", "relative", "relative_with_absolute_vyaw", "absolute_with_relative_vyaw"}); }},
   };
@@ -483,6 +484,7 @@ inline std::string to_yaml(const stage_config& c) {
     << "  success_threshold_mm: " << number_text(c.eval.success_threshold_mm) << "\n"
     << "  executed_steps: " << c.eval.executed_steps << "\n"
     << "  interval: " << c.eval.interval << "\n"
+    << "  noise_scale: " << number_text(c.eval.noise_scale) << "\n"
     << "sources:\n";
   for (const auto& [name, w] : c.sources) o << "  " << name << ": " << number_text(w) << "\n";
   o << "actions:\n"

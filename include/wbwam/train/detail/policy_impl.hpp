@@ -30,6 +30,8 @@ nn::matrix<Scalar> mask_from_stats(const normalization_stats& s, index_t rows, i
 inline const policy_options& checked(const policy_options& o) {
   WBWAM_CHECK(o.denoise_steps >= 1, "policy: expected denoise_steps >= 1, got ", o.denoise_steps);
   WBWAM_CHECK(std::isfinite(o.shift) && o.shift > 0, "policy: expected a finite shift > 0, got ", o.shift);
+  WBWAM_CHECK(std::isfinite(o.noise_scale) && o.noise_scale >= 0, "policy: expected a finite noise_scale >= 0, got ",
+              o.noise_scale);
   return o;
 }
 
@@ -53,6 +55,7 @@ policy<Scalar>::policy(const io::safetensors_file& file, policy_options options)
       horizon_(info_.action_stats.step_wise() ? info_.action_stats.horizon : data::action_horizon) {
   load_training_weights(file, reg_, text_reg_);
   engine_.set_timestep_precision(options_.timesteps);
+  engine_.set_action_noise_scale(options_.noise_scale);
   const index_t w = index_t(g1_wuji_layout::dim);
   action_mask_ = detail::mask_from_stats<Scalar>(info_.action_stats, horizon_, w);
   state_mask_ = detail::mask_from_stats<Scalar>(info_.state_stats, 1, w);
