@@ -40,6 +40,7 @@ struct options {
   int first_stage = 1;   // run stages first_stage..3
   std::string init;      // the checkpoint the first run stage starts from ("" = seeded)
   unsigned threads = 0;  // training threads (0: all cores)
+  bool batch_tokens = true;
   std::string evaluate;  // evaluate this Stage III checkpoint, no training
   std::string eval_set = "held_out";  // held_out, validation or training
 };
@@ -95,6 +96,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 3));
   app.add_option("--init", o.init, "checkpoint the first run stage starts from (trainer::initialize_from; \"\": seeded)");
   app.add_option("--threads", o.threads, "training threads (0: all cores)");
+  app.add_flag("--batch-tokens,!--no-batch-tokens", o.batch_tokens,
+               "each thread's samples as one [n*T]-row batch (training_config::batch_tokens), or one by one");
   app.add_option("--evaluate", o.evaluate, "evaluate this checkpoint instead of training (\"\": train the stages)");
   app.add_option("--eval-set", o.eval_set,
                  "the demonstrations evaluated: held_out (seeds 1000000+), validation (3 per task, seeds 3000000+: for "
@@ -143,6 +146,7 @@ int main(int argc, char** argv) {
     plans.erase(plans.begin(), plans.begin() + (o.first_stage - 1));
     train::trainer_options to;
     to.threads = o.threads;
+    to.batch_tokens = o.batch_tokens;
     const auto stages = o.evaluate.empty() ? train::run_stages<float>(std::move(plans), m, to, o.init)
                                            : std::vector<train::stage_outcome>{{"(given)", o.evaluate, "", 0, 0, 0}};
     const double train_s = since(t0);

@@ -116,6 +116,30 @@ class mot {
     matrix<Scalar> pa, dpa;
   };
 
+  /// The workspace of `forward_batch` / `backward_batch` (a batch of samples without video).
+  struct batch_workspace {
+    struct layer {
+      typename nn::dit_block<Scalar>::workspace block;          // the token-wise caches of all rows
+      std::vector<typename nn::sdpa<Scalar>::workspace> att;    // the self-attention, per sample
+      matrix<Scalar> q, k, v_, o, dq, dk, dv, da;
+    };
+    std::vector<layer> layers;
+    std::vector<matrix<Scalar>> xa;  // layer inputs [B·T, D] (index l) and the last layer's output
+    typename nn::linear<Scalar>::workspace act_in, act_out, proprio, proprio_a;
+    typename nn::feed_forward<Scalar>::workspace text_a;
+    typename nn::time_embedder<Scalar>::workspace time_a;
+    nn::rope_table<Scalar> rope, rope_chunk;  // the chunk's 1-D table, and it repeated per sample
+    index_t rope_tokens = -1, rope_samples = -1;
+    nn::time_index tt;  // token → its sample's row of e0
+    Eigen::VectorXd t;
+    std::vector<index_t> token_first, context_first;  // row_segments offsets
+    std::vector<const mask_matrix*> masks;
+    matrix<Scalar> ain, props, pr, ctx, ctx_a, e_a, e0_a, pa, dpa, dprop, dxa, dya, de0_a, dctx_a, dctx_in;
+    nn::batch_segments segments() const {
+      return {nn::row_segments{token_first}, nn::row_segments{context_first}};
+    }
+  };
+
   mot(nn::parameter_registry<Scalar>& reg, const mot_config& cfg) : cfg_(cfg) {
     const std::size_t first = reg.size();
     WBWAM_CHECK(cfg.video_dim > 0 && cfg.action_dim > 0 && cfg.layers > 0 && cfg.heads > 0 && cfg.head_dim > 0,
@@ -252,6 +276,147 @@ class mot {
   /// learned text encoder can be trained through the MoT.
   void backward(workspace& ws, cref<Scalar> d_video, cref<Scalar> d_action, mref<Scalar> d_text) const {
     backward_impl(ws, d_video, d_action, &d_text);
+  }
+
+  /// Batched action forward (docs/model.md "The batched training step"): the samples `in` — all
+  /// without video (a grid of 0 tokens), all with the same chunk length T — stacked along the rows,
+  /// v_action [B·T, action_channels] (sample b's rows b·T … b·T + T − 1). Every token-wise layer
+  /// (embeddings, modulation, norms, projections, FFN, head) runs once over the B·T rows, so each
+  /// weight is read once per batch; the self-attention and the cross-attention to each sample's own
+  /// context [text; Linear(proprio)] run per sample. Equals `forward` of each sample up to rounding
+  /// (tested to 1e-12 in double). No allocation after the first call at a batch shape.
+  void forward_batch(batch_workspace& ws, std::span<const mot_inputs<Scalar>> in, mref<Scalar> v_action) const {
+    WBWAM_CHECK(!in.empty(), "mot forward_batch: expected at least one sample");
+    const index_t nb = static_cast<index_t>(in.size()), ta = in[0].action.rows(), d = cfg_.action_dim;
+    for (index_t b = 0; b < nb; ++b) {
+      const auto& x = in[static_cast<std::size_t>(b)];
+      WBWAM_CHECK(x.grid.tokens() == 0, "mot forward_batch: expected samples without video, sample ", b, " has ",
+                  x.grid.tokens(), " video tokens (mot::forward runs those)");
+      WBWAM_CHECK(x.action.rows() == ta, "mot forward_batch: expected every chunk of ", ta, " rows (sample 0), sample ",
+                  b, " has ", x.action.rows());
+      check_inputs(x);
+    }
+    nn::check_shape(v_action, nb * ta, cfg_.action_channels, "mot forward_batch v_action");
+    const std::size_t nl = action_.size();
+    if (ws.layers.size() != nl) ws.layers.resize(nl);
+    if (ws.xa.size() != nl + 1) ws.xa.resize(nl + 1);
+    for (auto& m : ws.xa) nn::ensure_shape(m, nb * ta, d);
+    if (ws.rope_tokens != ta || ws.rope_samples != nb) {  // the chunk's table, once per sample
+      nn::make_rope_1d(ws.rope_chunk, ta, cfg_.head_dim, cfg_.rope_theta);
+      nn::ensure_shape(ws.rope.cos, nb * ta, ws.rope_chunk.cos.cols());
+      nn::ensure_shape(ws.rope.sin, nb * ta, ws.rope_chunk.sin.cols());
+      for (index_t b = 0; b < nb; ++b) {
+        ws.rope.cos.middleRows(b * ta, ta) = ws.rope_chunk.cos;
+        ws.rope.sin.middleRows(b * ta, ta) = ws.rope_chunk.sin;
+      }
+      ws.rope_tokens = ta;
+      ws.rope_samples = nb;
+    }
+    // Segments, masks, timesteps, and the stacked inputs.
+    ws.token_first.resize(static_cast<std::size_t>(nb) + 1);
+    ws.context_first.resize(static_cast<std::size_t>(nb) + 1);
+    ws.masks.resize(static_cast<std::size_t>(nb));
+    ws.token_first[0] = ws.context_first[0] = 0;
+    nn::ensure_size(ws.t, nb);
+    nn::ensure_size(ws.tt, nb * ta);
+    nn::ensure_shape(ws.ain, nb * ta, cfg_.action_channels);
+    nn::ensure_shape(ws.props, nb, cfg_.proprio_dim);
+    for (index_t b = 0; b < nb; ++b) {
+      const auto& x = in[static_cast<std::size_t>(b)];
+      const auto i = static_cast<std::size_t>(b);
+      ws.token_first[i + 1] = ws.token_first[i] + ta;
+      ws.context_first[i + 1] = ws.context_first[i] + x.text.rows() + 1;
+      ws.masks[i] = x.mask;
+      ws.t(b) = x.t_action;
+      ws.tt.segment(b * ta, ta).setConstant(b);
+      ws.ain.middleRows(b * ta, ta) = x.action;
+      ws.props.row(b) = x.proprio;
+    }
+    // The contexts [text_b; Linear(proprio_b)] stacked, through the action expert's context MLP.
+    const index_t lc = ws.context_first.back();
+    nn::ensure_shape(ws.pr, nb, cfg_.text_dim);
+    nn::ensure_shape(ws.ctx, lc, cfg_.text_dim);
+    nn::ensure_shape(ws.ctx_a, lc, d);
+    proprio_.forward(ws.proprio, ws.props, ws.pr);
+    for (index_t b = 0; b < nb; ++b) {
+      const auto& x = in[static_cast<std::size_t>(b)];
+      const index_t c0 = ws.context_first[static_cast<std::size_t>(b)];
+      ws.ctx.middleRows(c0, x.text.rows()) = x.text;
+      ws.ctx.row(c0 + x.text.rows()) = ws.pr.row(b);
+    }
+    text_a_.forward(ws.text_a, ws.ctx, ws.ctx_a);
+    nn::ensure_shape(ws.e_a, nb, d);
+    nn::ensure_shape(ws.e0_a, nb, 6 * d);
+    time_a_.forward(ws.time_a, ws.t, ws.e_a, ws.e0_a);
+    act_in_.forward(ws.act_in, ws.ain, ws.xa[0]);
+    if (cfg_.proprio_to_actions) {
+      nn::ensure_shape(ws.pa, nb, d);
+      proprio_a_.forward(ws.proprio_a, ws.props, ws.pa);
+      for (index_t b = 0; b < nb; ++b) ws.xa[0].middleRows(b * ta, ta).rowwise() += ws.pa.row(b);
+    }
+    const nn::batch_segments seg = ws.segments();
+    for (std::size_t l = 0; l < nl; ++l) {
+      auto& lw = ws.layers[l];
+      for (auto* m : {&lw.q, &lw.k, &lw.v_, &lw.o}) nn::ensure_shape(*m, nb * ta, inner_dim());
+      if (lw.att.size() < static_cast<std::size_t>(nb)) lw.att.resize(static_cast<std::size_t>(nb));
+      action_[l].attention_inputs(lw.block, ws.xa[l], ws.e0_a, ws.tt, &ws.rope, lw.q, lw.k, lw.v_);
+      for (index_t b = 0; b < nb; ++b)
+        core_.forward(lw.att[static_cast<std::size_t>(b)], lw.q.middleRows(b * ta, ta), lw.k.middleRows(b * ta, ta),
+                      lw.v_.middleRows(b * ta, ta), ws.masks[static_cast<std::size_t>(b)], lw.o.middleRows(b * ta, ta));
+      action_[l].finish(lw.block, ws.xa[l], lw.o, ws.tt, ws.ctx_a, ws.xa[l + 1], &seg);
+    }
+    act_out_.forward(ws.act_out, ws.xa.back(), v_action);
+  }
+
+  /// Backward of the last `forward_batch` on `ws`: d_action [B·T, action_channels] → every parameter
+  /// gradient (accumulated; the sum over the samples, as `backward` per sample would give).
+  void backward_batch(batch_workspace& ws, cref<Scalar> d_action) const {
+    WBWAM_CHECK(!ws.masks.empty() && ws.layers.size() == action_.size() && ws.xa.size() == action_.size() + 1,
+                "mot backward_batch: expected a forward_batch on this workspace first");
+    const index_t nb = static_cast<index_t>(ws.masks.size()), rows = ws.xa[0].rows(), ta = rows / nb,
+                  d = cfg_.action_dim, lc = ws.ctx.rows();
+    nn::check_shape(d_action, rows, cfg_.action_channels, "mot backward_batch d_action");
+    for (auto* m : {&ws.dxa, &ws.dya}) nn::ensure_shape(*m, rows, d);
+    nn::ensure_shape(ws.de0_a, nb, 6 * d);
+    nn::ensure_shape(ws.dctx_a, lc, d);
+    ws.de0_a.setZero();
+    ws.dctx_a.setZero();
+    const nn::batch_segments seg = ws.segments();
+    act_out_.backward(ws.act_out, d_action, ws.dya);
+    for (std::size_t li = action_.size(); li-- > 0;) {
+      auto& lw = ws.layers[li];
+      for (auto* m : {&lw.dq, &lw.dk, &lw.dv, &lw.da}) nn::ensure_shape(*m, rows, inner_dim());
+      action_[li].finish_backward(lw.block, ws.tt, ws.dya, ws.dxa, lw.da, ws.dctx_a, &seg);
+      for (index_t b = 0; b < nb; ++b)
+        core_.backward(lw.att[static_cast<std::size_t>(b)], lw.q.middleRows(b * ta, ta), lw.k.middleRows(b * ta, ta),
+                       lw.v_.middleRows(b * ta, ta), lw.da.middleRows(b * ta, ta), lw.dq.middleRows(b * ta, ta),
+                       lw.dk.middleRows(b * ta, ta), lw.dv.middleRows(b * ta, ta));
+      action_[li].attention_inputs_backward(lw.block, ws.tt, &ws.rope, lw.dq, lw.dk, lw.dv, ws.dxa, ws.de0_a);
+      ws.dya.swap(ws.dxa);
+    }
+    act_in_.backward(ws.act_in, ws.dya, nn::no_grad<Scalar>());
+    if (cfg_.proprio_to_actions) {  // each sample's tokens got the same Linear(proprio_b): their summed gradient
+      nn::ensure_shape(ws.dpa, nb, d);
+      for (index_t b = 0; b < nb; ++b) ws.dpa.row(b) = ws.dya.middleRows(b * ta, ta).colwise().sum();
+      proprio_a_.backward(ws.proprio_a, ws.dpa, nn::no_grad<Scalar>());
+    }
+    time_a_.backward(ws.time_a, nn::no_grad<Scalar>(), ws.de0_a);
+    nn::ensure_shape(ws.dctx_in, lc, cfg_.text_dim);
+    text_a_.backward(ws.text_a, ws.dctx_a, ws.dctx_in);
+    nn::ensure_shape(ws.dprop, nb, cfg_.text_dim);
+    for (index_t b = 0; b < nb; ++b) ws.dprop.row(b) = ws.dctx_in.row(ws.context_first[static_cast<std::size_t>(b) + 1] - 1);
+    proprio_.backward(ws.proprio, ws.dprop, nn::no_grad<Scalar>());
+  }
+
+  /// After `backward_batch`: ∂L/∂text of sample b [L_b, text_dim] (written), as `backward`'s d_text.
+  void batch_text_gradient(const batch_workspace& ws, index_t b, mref<Scalar> d_text) const {
+    WBWAM_CHECK(b >= 0 && b < static_cast<index_t>(ws.masks.size()), "mot batch_text_gradient: expected a sample < ",
+                ws.masks.size(), ", got ", b);
+    const index_t c0 = ws.context_first[static_cast<std::size_t>(b)],
+                  l = ws.context_first[static_cast<std::size_t>(b) + 1] - c0 - 1;
+    nn::check_shape(d_text, l, cfg_.text_dim, "mot batch_text_gradient d_text");
+    WBWAM_CHECK(ws.dctx_in.rows() == ws.ctx.rows(), "mot batch_text_gradient: expected a backward_batch first");
+    d_text = ws.dctx_in.middleRows(c0, l);
   }
 
   /// The same, and `d_action_in` [T, action_channels] receives (is overwritten with) the gradient with

@@ -68,6 +68,13 @@ struct training_config {
   /// thread count; different thread counts agree to rounding (the gradient sums are grouped
   /// differently). 1: the single-threaded step, bit for bit the step before this option.
   unsigned threads = 0;
+  /// Run each thread's block of samples as one batch when none of them has video
+  /// (mot::forward_batch: the token-wise layers over all [n·T] action rows at once, attention per
+  /// sample; docs/model.md "The batched training step"). Equal to the per-sample passes up to
+  /// rounding (the products and the gradient sums are grouped differently), still bit for bit
+  /// deterministic for a seed and thread count. A block with a video sample runs per sample.
+  /// false: every sample through mot::forward / backward, bit for bit the step before this option.
+  bool batch_tokens = true;
 
   /// The released model configuration (`wbwam_optional_idm.yaml`): the defaults, named.
   static training_config wbwam_optional_idm() { return {}; }
@@ -149,6 +156,14 @@ struct training_workspace {
     thread_state& operator=(thread_state&&) noexcept = default;
   };
   thread_state threads;
+  /// training_config::batch_tokens: per thread, the batched MoT workspace and its inputs; `batched`
+  /// whether the thread's block of the last step ran batched.
+  struct block_state {
+    typename mot<Scalar>::batch_workspace net;
+    std::vector<mot_inputs<Scalar>> inputs;
+    bool batched = false;
+  };
+  std::vector<block_state> blocks;
 
   /// ∂L_total/∂text of sample b of the last step (training_config::text_gradient), [L, text_dim].
   const matrix<Scalar>& text_gradient(std::size_t b) const;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -138,6 +139,27 @@ class sdpa {
   }
   index_t heads_ = 0, head_dim_ = 0;
 };
+
+/// The samples of a batch stacked along the rows of one matrix: sample b owns rows
+/// [first[b], first[b + 1]). The token-wise layers run once over all rows; attention runs per
+/// sample (model/mot.hpp "Batched action forward", docs/model.md "The batched training step").
+struct row_segments {
+  std::span<const index_t> first;  ///< count() + 1 offsets, first[0] = 0, non-decreasing
+  index_t count() const { return static_cast<index_t>(first.size()) - 1; }
+  index_t begin(index_t b) const { return first[static_cast<std::size_t>(b)]; }
+  index_t rows(index_t b) const { return first[static_cast<std::size_t>(b) + 1] - first[static_cast<std::size_t>(b)]; }
+  index_t total() const { return first.empty() ? 0 : first.back(); }
+};
+
+namespace detail {
+inline void check_segments(const row_segments& s, index_t rows, const char* what) {
+  WBWAM_CHECK(s.first.size() >= 2 && s.first.front() == 0 && s.total() == rows, what,
+              ": expected segments covering the ", rows, " rows from row 0, got ", s.first.size(), " offsets ending at ",
+              s.total());
+  for (index_t b = 0; b < s.count(); ++b)
+    WBWAM_CHECK(s.rows(b) >= 0, what, ": segment ", b, " has a negative row count ", s.rows(b));
+}
+}  // namespace detail
 
 /// One layer's cached keys and values [C, H·d_h] (after q/k norm and RoPE), e.g. the video
 /// expert's frame-0 tokens prefilled once per observation.
@@ -398,6 +420,7 @@ class cross_attention {
     typename rms_norm<Scalar>::workspace nq, nk;
     typename sdpa<Scalar>::workspace att;
     matrix<Scalar> qr, kr, q, k, v, a, da, dq, dk, dv, dqr, dkr, dca;
+    std::vector<typename sdpa<Scalar>::workspace> seg_att;  // forward_segments: one per sample
   };
 
   cross_attention() = default;
@@ -442,6 +465,57 @@ class cross_attention {
     v_.forward(ws.lv, context, ws.v);
     core_.forward(ws.att, ws.q, ws.k, ws.v, nullptr, ws.a);
     o_.forward(ws.lo, ws.a, y);
+  }
+
+  /// `forward` of a batch stacked along the rows: the queries of sample b (rows `xs` segment b of x)
+  /// attend to its own context (rows `cs` segment b of `context`). The four projections run once
+  /// over all rows; the attention per sample. Equals `forward` per sample up to rounding.
+  void forward_segments(
+      workspace& ws, cref<Scalar> x, cref<Scalar> context, row_segments xs, row_segments cs, mref<Scalar> y) const {
+    const index_t s = x.rows(), l = context.rows();
+    detail::check_segments(xs, s, "cross_attention queries");
+    detail::check_segments(cs, l, "cross_attention context");
+    WBWAM_CHECK(xs.count() == cs.count(), "cross_attention: expected as many context segments as query segments (",
+                xs.count(), "), got ", cs.count());
+    ensure_shape(ws.qr, s, inner_dim());
+    ensure_shape(ws.q, s, inner_dim());
+    ensure_shape(ws.kr, l, inner_dim());
+    ensure_shape(ws.k, l, inner_dim());
+    ensure_shape(ws.v, l, inner_dim());
+    ensure_shape(ws.a, s, inner_dim());
+    q_.forward(ws.lq, x, ws.qr);
+    norm_q_.forward(ws.nq, ws.qr, ws.q);
+    k_.forward(ws.lk, context, ws.kr);
+    norm_k_.forward(ws.nk, ws.kr, ws.k);
+    v_.forward(ws.lv, context, ws.v);
+    if (ws.seg_att.size() < static_cast<std::size_t>(xs.count())) ws.seg_att.resize(static_cast<std::size_t>(xs.count()));
+    for (index_t b = 0; b < xs.count(); ++b)
+      core_.forward(ws.seg_att[static_cast<std::size_t>(b)], ws.q.middleRows(xs.begin(b), xs.rows(b)),
+                    ws.k.middleRows(cs.begin(b), cs.rows(b)), ws.v.middleRows(cs.begin(b), cs.rows(b)), nullptr,
+                    ws.a.middleRows(xs.begin(b), xs.rows(b)));
+    o_.forward(ws.lo, ws.a, y);
+  }
+
+  /// Backward of `forward_segments` (the same segments): dx and dcontext as in `backward`.
+  void backward_segments(
+      workspace& ws, row_segments xs, row_segments cs, cref<Scalar> dy, mref<Scalar> dx, mref<Scalar> dcontext) const {
+    const index_t s = ws.q.rows(), l = ws.k.rows();
+    detail::check_segments(xs, s, "cross_attention backward queries");
+    detail::check_segments(cs, l, "cross_attention backward context");
+    WBWAM_CHECK(ws.seg_att.size() >= static_cast<std::size_t>(xs.count()),
+                "cross_attention backward_segments: expected the segments of the last forward_segments");
+    ensure_shape(ws.da, s, inner_dim());
+    ensure_shape(ws.dq, s, inner_dim());
+    ensure_shape(ws.dk, l, inner_dim());
+    ensure_shape(ws.dv, l, inner_dim());
+    o_.backward(ws.lo, dy, ws.da);
+    for (index_t b = 0; b < xs.count(); ++b) {
+      const index_t x0 = xs.begin(b), xn = xs.rows(b), c0 = cs.begin(b), cn = cs.rows(b);
+      core_.backward(ws.seg_att[static_cast<std::size_t>(b)], ws.q.middleRows(x0, xn), ws.k.middleRows(c0, cn),
+                     ws.v.middleRows(c0, cn), ws.da.middleRows(x0, xn), ws.dq.middleRows(x0, xn),
+                     ws.dk.middleRows(c0, cn), ws.dv.middleRows(c0, cn));
+    }
+    projections_backward(ws, dx, dcontext);
   }
 
   /// The context's keys and values k = RMSNorm(c W_kᵀ + b_k), v = c W_vᵀ + b_v, each [L, H·d_h]. They
@@ -492,6 +566,13 @@ class cross_attention {
     ensure_shape(ws.dv, l, inner_dim());
     o_.backward(ws.lo, dy, ws.da);
     core_.backward(ws.att, ws.q, ws.k, ws.v, ws.da, ws.dq, ws.dk, ws.dv);
+    projections_backward(ws, dx, dcontext);
+  }
+
+ private:
+  // ∂L/∂q, ∂L/∂k, ∂L/∂v in ws.dq, ws.dk, ws.dv → dx, dcontext (either may be empty) and the projections' gradients.
+  void projections_backward(workspace& ws, mref<Scalar> dx, mref<Scalar> dcontext) const {
+    const index_t s = ws.q.rows(), l = ws.k.rows();
     ensure_shape(ws.dqr, s, inner_dim());
     norm_q_.backward(ws.nq, ws.dq, ws.dqr);
     q_.backward(ws.lq, ws.dqr, dx);
@@ -504,7 +585,6 @@ class cross_attention {
     if (want_dc) dcontext += ws.dca;
   }
 
- private:
   linear<Scalar> q_, k_, v_, o_;
   rms_norm<Scalar> norm_q_, norm_k_;
   sdpa<Scalar> core_;

@@ -20,6 +20,12 @@ struct dit_block_config {
   double eps = 1e-6;
 };
 
+/// A batch stacked along the rows (`finish`, `finish_backward`): sample b's tokens are rows
+/// `tokens` segment b, its cross-attention context rows `context` segment b.
+struct batch_segments {
+  row_segments tokens, context;
+};
+
 /// Wan's WanAttentionBlock (wan/modules/model.py), per token s with m = base + e0[τ(s)]:
 ///   x₁ = x + m₂ ⊙ SelfAttn(LN₁(x) ⊙ (1 + m₁) + m₀)           (LN₁, LN₂ without affine)
 ///   x₂ = x₁ + CrossAttn(LN₃(x₁), context)                      (LN₃ with affine, no modulation)
@@ -145,9 +151,16 @@ class dit_block {
   }
 
   /// Given the attention output a [S, H·d_h] of this expert's queries (before the output projection):
-  /// x₁ = x + m₂ ⊙ O(a), the cross-attention and the modulated FFN → y [S, D].
-  void finish(
-      workspace& ws, cref<Scalar> x, cref<Scalar> a, const time_index& tt, cref<Scalar> context, mref<Scalar> y) const {
+  /// x₁ = x + m₂ ⊙ O(a), the cross-attention and the modulated FFN → y [S, D]. With `batch`, the
+  /// rows are a stacked batch whose samples each attend to their own context rows (everything else
+  /// is token-wise); nullptr: one sample.
+  void finish(workspace& ws,
+              cref<Scalar> x,
+              cref<Scalar> a,
+              const time_index& tt,
+              cref<Scalar> context,
+              mref<Scalar> y,
+              const batch_segments* batch = nullptr) const {
     const index_t s = x.rows(), d = cfg_.dim;
     check_shape(y, s, d, "dit_block y");
     check_shape(a, s, inner_dim(), "dit_block attention output");
@@ -158,7 +171,10 @@ class dit_block {
     ws.x2 = ws.x1;
     if (has_cross_) {
       norm3_.forward(ws.n3, ws.x1, ws.h3);
-      cross_.forward(ws.ca, ws.h3, context, ws.c);
+      if (batch)
+        cross_.forward_segments(ws.ca, ws.h3, context, batch->tokens, batch->context, ws.c);
+      else
+        cross_.forward(ws.ca, ws.h3, context, ws.c);
       ws.x2 += ws.c;
     }
     norm2_.forward(ws.n2, ws.x2, ws.h2);
@@ -244,12 +260,14 @@ class dit_block {
 
   /// Backward of `finish`: dy → dx_residual = ∂L/∂x along the residual path (overwritten),
   /// da = ∂L/∂a (overwritten), dcontext += ∂L/∂context. Starts this block's ∂m accumulation.
+  /// `batch`: the segments of the forward (nullptr: one sample).
   void finish_backward(workspace& ws,
                        const time_index& tt,
                        cref<Scalar> dy,
                        mref<Scalar> dx_residual,
                        mref<Scalar> da,
-                       mref<Scalar> dcontext) const {
+                       mref<Scalar> dcontext,
+                       const batch_segments* batch = nullptr) const {
     const index_t s = ws.x1.rows(), d = cfg_.dim;
     check_shape(dy, s, d, "dit_block backward dy");
     check_shape(dx_residual, s, d, "dit_block backward dx");
@@ -267,7 +285,11 @@ class dit_block {
     if (has_cross_) {
       const bool want_dc = dcontext.size() != 0;
       if (want_dc) ensure_shape(ws.dc, dcontext.rows(), dcontext.cols());
-      cross_.backward(ws.ca, ws.dx2, ws.dh, want_dc ? mref<Scalar>(ws.dc) : no_grad<Scalar>());
+      if (batch)
+        cross_.backward_segments(ws.ca, batch->tokens, batch->context, ws.dx2, ws.dh,
+                                 want_dc ? mref<Scalar>(ws.dc) : no_grad<Scalar>());
+      else
+        cross_.backward(ws.ca, ws.dx2, ws.dh, want_dc ? mref<Scalar>(ws.dc) : no_grad<Scalar>());
       if (want_dc) dcontext += ws.dc;
       norm3_.backward(ws.n3, ws.dh, ws.g);
       ws.dx1 += ws.g;

@@ -65,6 +65,9 @@ struct trainer_options {
   /// for bit reproducible for a given thread count; a resumed run matches the uninterrupted one
   /// when both use the same count.
   unsigned threads = 0;
+  /// model::training_config::batch_tokens: each thread's samples without video as one batch of
+  /// [n·T] rows (the default), or sample by sample (false; the step before the option, bit for bit).
+  bool batch_tokens = true;
 };
 
 /// What one step gave.

@@ -372,9 +372,32 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
       m.forward(sb.net_action, in, ws.no_video, va);
     }
   };
+  // training_config::batch_tokens: a block without video runs as one batch (mot::forward_batch).
+  if (ws.blocks.size() < nt) ws.blocks.resize(nt);
+  for (unsigned k = 0; k < nt; ++k) {
+    auto& blk = ws.blocks[k];
+    blk.batched = cfg.batch_tokens && first_of(k + 1) > first_of(k);
+    for (index_t b = first_of(k); blk.batched && b < first_of(k + 1); ++b)
+      blk.batched = !batch[static_cast<std::size_t>(b)].has_video;
+    blk.inputs.clear();  // capacity kept: no allocation after warm-up
+    if (!blk.batched) continue;
+    for (index_t b = first_of(k); b < first_of(k + 1); ++b) {
+      const auto& s = batch[static_cast<std::size_t>(b)];
+      const auto& rec = ws.draws[static_cast<std::size_t>(b)];
+      blk.inputs.push_back(mot_inputs<Scalar>{ws.no_video, video_grid{}, model_timestep(rec.sigma_video, cfg.timesteps),
+                                              ws.ya.middleRows(b * ta, ta), model_timestep(rec.sigma_action, cfg.timesteps),
+                                              s.text, s.proprio, &ws.samples[static_cast<std::size_t>(b)].mask_action});
+    }
+  }
+  auto block_rows = [&](matrix<Scalar>& m, unsigned k) { return m.middleRows(first_of(k) * ta, (first_of(k + 1) - first_of(k)) * ta); };
   {
     auto work = [&](unsigned k) {
       if (k > 0) copy_weights<Scalar>(ws.threads, k);
+      auto& blk = ws.blocks[k];
+      if (blk.batched) {
+        net_of(k).forward_batch(blk.net, std::span<const mot_inputs<Scalar>>(blk.inputs), block_rows(ws.va, k));
+        return;
+      }
       for (index_t b = first_of(k); b < first_of(k + 1); ++b) forward_sample(net_of(k), b);
     };
     if (nt == 1)
@@ -461,13 +484,25 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
     else
       backward(sb.net_action, ws.no_video);
   };
+  auto backward_block = [&](unsigned k) {
+    auto& blk = ws.blocks[k];
+    if (!blk.batched) {
+      for (index_t b = first_of(k); b < first_of(k + 1); ++b) backward_sample(net_of(k), b);
+      return;
+    }
+    const mot<Scalar>& m = net_of(k);
+    m.backward_batch(blk.net, block_rows(ws.da, k));
+    if (cfg.text_gradient)
+      for (index_t b = first_of(k); b < first_of(k + 1); ++b)
+        m.batch_text_gradient(blk.net, b - first_of(k), ws.samples[static_cast<std::size_t>(b)].d_text);
+  };
   if (nt == 1) {
-    for (index_t b = 0; b < nb; ++b) backward_sample(net, b);
+    backward_block(0);
   } else {
     auto work = [&](unsigned k) {
       if (k > 0)
         for (auto* p : ws.threads.replicas[k - 1]->params) p->grad.setZero();
-      for (index_t b = first_of(k); b < first_of(k + 1); ++b) backward_sample(net_of(k), b);
+      backward_block(k);
     };
     ws.threads.pool->run(nt, work);
     auto reduce = [&](unsigned k) {

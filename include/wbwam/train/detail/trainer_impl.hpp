@@ -137,6 +137,7 @@ trainer<Scalar>::trainer(stage_config config, model::mot_config model, std::vect
   text_enc_.init_default(g_init, options_.text_std);
   rebuild_normalizers();
   step_config_.threads = options_.threads;  // the multi-core step (issue 14)
+  step_config_.batch_tokens = options_.batch_tokens;
   if (!options_.data_parallel) check_single_process_launch("trainer");
 }
 
