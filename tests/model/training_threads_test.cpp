@@ -85,6 +85,12 @@ struct fixture {
     reg.zero_grad();
     return mot_training_step(net, ws, std::span<const training_sample<Scalar>>(batch), sampler, sampler, weight, g, tc);
   }
+  template <class G>
+  training_result step_with(G& g, unsigned threads, training_config tc = {}) {
+    tc.threads = threads;
+    reg.zero_grad();
+    return mot_training_step(net, ws, std::span<const training_sample<Scalar>>(batch), sampler, sampler, weight, g, tc);
+  }
   std::vector<matrix<Scalar>> grads() const {
     std::vector<matrix<Scalar>> out;
     for (const auto& p : reg) out.push_back(p.grad);
@@ -145,7 +151,40 @@ void expect_threads_agree(double tol, training_config tc) {
   }
 }
 
+// pcg32's numbers through another type: the step draws this generator's noise inline, in sample order.
+struct inline_pcg32 {
+  using result_type = std::uint32_t;
+  pcg32 g;
+  static constexpr result_type min() { return 0; }
+  static constexpr result_type max() { return 0xffffffffu; }
+  result_type operator()() { return g(); }
+};
+
 }  // namespace
+
+// With a pcg32 the step records each noise block's generator state, skips it (pcg32::discard) and
+// draws the noise later, per thread: the same bits as drawing it inline (another generator type),
+// and the generator ends where the inline draws leave it. Teacher forcing on: ε_v, ε_a and ε_c.
+TEST(TrainingThreads, DeferredNoiseEqualsInlineDraws) {
+  for (const unsigned threads : {1u, 2u}) {
+    fixture<float> a;
+    training_config tc;
+    tc.teacher_forcing.p_noise_cond = 1.0;  // every conditioning branch noised: ε_c drawn
+    pcg32 g(61);
+    inline_pcg32 h{pcg32(61)};
+    const auto ra = a.step_with(g, threads, tc);
+    const auto ga = a.grads();
+    const auto rb = a.step_with(h, threads, tc);
+    const auto gb = a.grads();
+    EXPECT_EQ(std::memcmp(&ra.total, &rb.total, sizeof(double)), 0) << threads << " threads";
+    EXPECT_TRUE(g == h.g) << "the generators end in another state";
+    for (std::size_t i = 0; i < ga.size(); ++i) EXPECT_TRUE(same_bits(ga[i], gb[i])) << a.reg[i].name;
+    bool noised = false;
+    for (const auto& d : ra.draws) noised = noised || d.cond_noised;
+    EXPECT_TRUE(noised);
+    EXPECT_GT(ra.video, 0.0);
+  }
+}
 
 TEST(TrainingThreads, OneTwoThreeThreadsAgreeDouble) {
   expect_threads_agree<double>(1e-12, training_config{});

@@ -129,6 +129,9 @@ struct training_workspace {
   std::vector<Scalar> w_action;  ///< w(σ_a) per sample
   matrix<Scalar> no_video;       ///< [0, latent_channels]
   std::vector<sample_draws> draws;  ///< per sample, returned as training_result::draws
+  /// With a pcg32: per sample the generator's state at the start of its ε_v, ε_a and ε_c (the noise
+  /// is drawn from them after the serial draws, in parallel; docs/model.md "Multi-core step").
+  std::vector<pcg32> noise_streams;
 
   /// The multi-core step's state (training_config::threads): per thread k ≥ 1 a copy of the MoT on
   /// its own registry (the weights copied in at every step, its gradients thread k's accumulator)

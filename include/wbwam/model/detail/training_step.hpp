@@ -243,14 +243,20 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
   nn::ensure_shape(ws.no_video, 0, c.latent_channels);
   training_result out;
 
-  // 1. Per sample: validate, draw (the documented order), build the noisy inputs and targets.
+  // 1. Per sample, on this thread in sample order: validate, draw (the documented order: σ's, the
+  // video access / conditioning branch, then ε_v, ε_a, ε_c). With the library's pcg32 the noise is
+  // not drawn here: each noise block's generator state is recorded and the generator advanced past
+  // it (pcg32::discard, 4 words per normal), and step 1b draws the same numbers from the recorded
+  // states, in parallel. So the draws, and the generator after the step, are those of drawing inline.
+  constexpr bool defer_noise = std::is_same_v<G, pcg32>;
+  if constexpr (defer_noise) ws.noise_streams.resize(3 * batch.size());
   for (index_t b = 0; b < nb; ++b) {
     const auto& s = batch[static_cast<std::size_t>(b)];
     auto& sb = ws.samples[static_cast<std::size_t>(b)];
     auto& rec = ws.draws[static_cast<std::size_t>(b)];
     nn::check_shape(s.action, ta, na_ch, "mot_training_step action (every chunk of a batch has the T of sample 0)");
     if (s.action_mask.size() != 0) nn::check_shape(s.action_mask, ta, na_ch, "mot_training_step action_mask");
-    const index_t sv = s.has_video ? s.grid.tokens() : 0, f0 = s.has_video ? s.grid.tokens_per_frame() : 0;
+    const index_t sv = s.has_video ? s.grid.tokens() : 0;
     if (s.has_video) {
       WBWAM_CHECK(s.grid.frames >= 2 && s.grid.height >= 1 && s.grid.width >= 1,
                   "mot_training_step: expected a grid of >= 2 latent frames (frame 0 conditions) of at least 1x1 "
@@ -280,51 +286,24 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
       make_joint_mask(sb.mask_action, video_grid{}, ta, action_video_access::none);
     }
     // Noise: ε_v (with video), ε_a, ε_c (teacher-forced and noised), each row-major.
-    if (s.has_video) {
+    if (s.has_video)
       for (auto* m : {&sb.x0, &sb.ev, &sb.yv, &sb.uv, &sb.vv, &sb.dv}) nn::ensure_shape(*m, sv, c.latent_channels);
-      for (index_t i = 0; i < sb.ev.size(); ++i) sb.ev.data()[i] = static_cast<Scalar>(standard_normal(g));
-    }
-    Scalar* ea = ws.ea.data() + b * ta * na_ch;
-    for (index_t i = 0; i < ta * na_ch; ++i) ea[i] = static_cast<Scalar>(standard_normal(g));
-    if (tf) {
-      nn::ensure_shape(sb.eps_cond, sv, c.latent_channels);  // sized either way: no allocation later
-      if (rec.cond_noised)
-        for (index_t i = 0; i < sb.eps_cond.size(); ++i)
-          sb.eps_cond.data()[i] = static_cast<Scalar>(standard_normal(g));
-    }
-    // The video: y_v = path(x₀, ε_v, σ_v) with frame 0 the clean latent (t = 0), u_v the path's target.
-    if (s.has_video) {
-      sb.x0 = s.video;
-      path_point_and_target(path, sig.video, whole_view(sb.x0), whole_view(sb.ev), whole_view(sb.yv),
-                            whole_view(sb.uv));
-      sb.yv.topRows(f0) = sb.x0.topRows(f0);
-    }
-    if (tf) {
-      // The conditioning branch of the same clip: clean, or path(x₀, ε_c, σ_c); frame 0 always clean.
-      nn::ensure_shape(sb.cond, sv, c.latent_channels);
-      if (rec.cond_noised) {
-        using C = typename Path::convention;
-        const std::array<flow_time<C>, 1> t{convert<C>(sigma_time(rec.sigma_cond))};
-        path.interpolate(whole_view(sb.x0), whole_view(sb.eps_cond), t, whole_view(sb.cond));
-        sb.cond.topRows(f0) = sb.x0.topRows(f0);
+    if (tf) nn::ensure_shape(sb.eps_cond, sv, c.latent_channels);  // sized either way: no allocation later
+    auto noise = [&](Scalar* out, index_t n, std::size_t slot) {
+      if constexpr (defer_noise) {
+        ws.noise_streams[3 * static_cast<std::size_t>(b) + slot] = g;
+        g.discard(4 * static_cast<std::uint64_t>(n));  // standard_normal: two uniforms of two words each
       } else {
-        sb.cond = sb.x0;
+        for (index_t i = 0; i < n; ++i) out[i] = static_cast<Scalar>(standard_normal(g));
       }
-    }
-    // The action chunk: a₀, its mask, y_a = path(a₀, ε_a, σ_a) and u_a.
-    ws.a0.middleRows(b * ta, ta) = s.action;
-    if (s.action_mask.size() != 0)
-      ws.am.middleRows(b * ta, ta) = s.action_mask;
-    else
-      ws.am.middleRows(b * ta, ta).setOnes();
-    path_point_and_target(path, sig.action, rows_view(ws.a0, b * ta, ta), rows_view(ws.ea, b * ta, ta),
-                          rows_view(ws.ya, b * ta, ta), rows_view(ws.ua, b * ta, ta));
+    };
+    if (s.has_video) noise(sb.ev.data(), sb.ev.size(), 0);
+    noise(ws.ea.data() + b * ta * na_ch, ta * na_ch, 1);
+    if (tf && rec.cond_noised) noise(sb.eps_cond.data(), sb.eps_cond.size(), 2);
   }
-  // 2. The mask strategy's input treatment over the batch (reference: a₀, y_a, u_a zero-filled where masked).
-  mask.template prepare<B>(batch_view(ws.a0, nb), batch_view(ws.ya, nb), batch_view(ws.ua, nb), batch_view(ws.am, nb));
 
-  // 3. Forward passes: per thread its contiguous block of samples on its own network copy (k = 0:
-  // `net` itself), the copies' weights refreshed first.
+  // The threads and their blocks of samples (steps 1b, 3 and 5b): per thread its contiguous block, on
+  // its own network copy in steps 3 and 5b (k = 0: `net` itself).
   const unsigned nt = prepare_step_threads(net, ws.threads, cfg.threads, batch.size());
   // The split: contiguous blocks of about equal estimated cost (the token-wise products of each
   // expert: tokens · D · (D + FFN)), a function of the draws alone, so deterministic for a seed.
@@ -350,6 +329,63 @@ training_result mot_training_step_impl(const mot<Scalar>& net,
     first[nt] = nb;
   }
   auto first_of = [&](unsigned k) { return first[k]; };
+
+  // 1b. Per sample (thread k its block): the deferred noise, then the noisy inputs and targets.
+  auto build_sample = [&](index_t b) {
+    const auto& s = batch[static_cast<std::size_t>(b)];
+    auto& sb = ws.samples[static_cast<std::size_t>(b)];
+    const auto& rec = ws.draws[static_cast<std::size_t>(b)];
+    const index_t sv = s.has_video ? s.grid.tokens() : 0, f0 = s.has_video ? s.grid.tokens_per_frame() : 0;
+    if constexpr (defer_noise) {
+      auto fill = [&](Scalar* out, index_t n, std::size_t slot) {
+        pcg32 gs = ws.noise_streams[3 * static_cast<std::size_t>(b) + slot];
+        for (index_t i = 0; i < n; ++i) out[i] = static_cast<Scalar>(standard_normal(gs));
+      };
+      if (s.has_video) fill(sb.ev.data(), sb.ev.size(), 0);
+      fill(ws.ea.data() + b * ta * na_ch, ta * na_ch, 1);
+      if (rec.teacher_forced && rec.cond_noised) fill(sb.eps_cond.data(), sb.eps_cond.size(), 2);
+    }
+    // The video: y_v = path(x₀, ε_v, σ_v) with frame 0 the clean latent (t = 0), u_v the path's target.
+    if (s.has_video) {
+      sb.x0 = s.video;
+      path_point_and_target(path, sigma_time(rec.sigma_video), whole_view(sb.x0), whole_view(sb.ev), whole_view(sb.yv),
+                            whole_view(sb.uv));
+      sb.yv.topRows(f0) = sb.x0.topRows(f0);
+    }
+    if (rec.teacher_forced) {
+      // The conditioning branch of the same clip: clean, or path(x₀, ε_c, σ_c); frame 0 always clean.
+      nn::ensure_shape(sb.cond, sv, c.latent_channels);
+      if (rec.cond_noised) {
+        using C = typename Path::convention;
+        const std::array<flow_time<C>, 1> t{convert<C>(sigma_time(rec.sigma_cond))};
+        path.interpolate(whole_view(sb.x0), whole_view(sb.eps_cond), t, whole_view(sb.cond));
+        sb.cond.topRows(f0) = sb.x0.topRows(f0);
+      } else {
+        sb.cond = sb.x0;
+      }
+    }
+    // The action chunk: a₀, its mask, y_a = path(a₀, ε_a, σ_a) and u_a.
+    ws.a0.middleRows(b * ta, ta) = s.action;
+    if (s.action_mask.size() != 0)
+      ws.am.middleRows(b * ta, ta) = s.action_mask;
+    else
+      ws.am.middleRows(b * ta, ta).setOnes();
+    path_point_and_target(path, sigma_time(rec.sigma_action), rows_view(ws.a0, b * ta, ta), rows_view(ws.ea, b * ta, ta),
+                          rows_view(ws.ya, b * ta, ta), rows_view(ws.ua, b * ta, ta));
+  };
+  if (nt == 1) {
+    for (index_t b = 0; b < nb; ++b) build_sample(b);
+  } else {
+    auto work = [&](unsigned k) {
+      for (index_t b = first_of(k); b < first_of(k + 1); ++b) build_sample(b);
+    };
+    ws.threads.pool->run(nt, work);
+  }
+
+  // 2. The mask strategy's input treatment over the batch (reference: a₀, y_a, u_a zero-filled where masked).
+  mask.template prepare<B>(batch_view(ws.a0, nb), batch_view(ws.ya, nb), batch_view(ws.ua, nb), batch_view(ws.am, nb));
+
+  // 3. Forward passes (thread k its block), the copies' weights refreshed first.
   auto net_of = [&](unsigned k) -> const mot<Scalar>& { return k == 0 ? net : *ws.threads.replicas[k - 1]->net; };
   auto forward_sample = [&](const mot<Scalar>& m, index_t b) {
     const auto& s = batch[static_cast<std::size_t>(b)];
