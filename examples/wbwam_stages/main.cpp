@@ -4,7 +4,8 @@
 // demonstrations (eval/benchmark.hpp). Every piece is the library's:
 //   Stage I   configs/stage1_pretrain.yaml  on the pool (the clips that are no task's source + the hand)
 //   Stage II  configs/stage2_midtrain.yaml  on the PICO demonstrations, from Stage I's weights
-//   Stage III configs/stage3_posttrain.yaml on the robot demonstrations with the FK loss, from Stage II's
+//   Stage III configs/stage3_posttrain.yaml on the robot demonstrations with the FK loss, co-trained on the
+//             PICO demonstrations (sources robot: 1, pico: 0.5; --stage3-pico-weight 0: robot only), from Stage II's
 //   (train::run_stages), the trained policy (train::policy, 20 Euler steps, seed 42 and the mean of 8),
 //   evaluation.json beside the checkpoints (eval/evaluation_json.hpp). Last line: "evaluation: PATH".
 #include <CLI/CLI.hpp>
@@ -31,7 +32,7 @@ struct options {
   std::string out = "wbwam_stages_out", data = std::string(WBWAM_DATA_DIR) + "/g1_motions";
   std::string configs = WBWAM_CONFIG_DIR;
   bool quick = false;
-  std::array<long, 3> steps{400, 1200, 72000};  // the presets: 400, 400, 800 (README: measured)
+  std::array<long, 3> steps{400, 1200, 96000};  // the presets: 400, 400, 800 (README: measured)
   std::string stage3_lr = "3e-3";  // the preset: 1e-3 (README: chosen on the validation split)
   long batch = -1, eval_stride = 4, action_dim = 64, layers = 2;
   std::string representation = "relative";  // README: measured against the reference's "absolute"
@@ -41,6 +42,7 @@ struct options {
   std::string init;      // the checkpoint the first run stage starts from ("" = seeded)
   unsigned threads = 0;  // training threads (0: all cores)
   bool batch_tokens = true;
+  double stage3_pico = 0.5;  // > 0: Stage III co-trains on the PICO demos at this weight (robot: 1; README: validation)
   std::string evaluate;  // evaluate this Stage III checkpoint, no training
   std::string eval_set = "held_out";  // held_out, validation or training
 };
@@ -53,10 +55,11 @@ train::stage_config stage_config(const options& o, int s, const char* file) {
   std::vector<std::string> set;
   if (o.steps[std::size_t(s)] >= 0) set.push_back("steps=" + std::to_string(o.steps[std::size_t(s)]));
   if (s == 0) set.emplace_back("sources={text_body: 1, hand: 1}");
-  if (s == 2) set.emplace_back("checkpoint_interval=9000");  // 8 checkpoints of the 72 000 steps, not 360
+  if (s == 2) set.emplace_back("checkpoint_interval=12000");  // 8 checkpoints of the 96 000 steps, not 480
   if (o.quick) set.insert(set.end(), {"steps=6", "batch_size=4", "checkpoint_interval=0", "log_interval=3"});
   set.push_back("actions.representation=" + o.representation);
   if (s == 2 && !o.stage3_lr.empty()) set.push_back("optimizer.lr=" + o.stage3_lr);
+  if (s == 2 && o.stage3_pico > 0) set.push_back("sources={robot: 1, pico: " + std::to_string(o.stage3_pico) + "}");
   if (o.batch > 0) set.push_back("batch_size=" + std::to_string(o.batch));
   set.insert(set.end(), o.overrides[s].begin(), o.overrides[s].end());
   train::apply_overrides(c, set);
@@ -96,6 +99,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 3));
   app.add_option("--init", o.init, "checkpoint the first run stage starts from (trainer::initialize_from; \"\": seeded)");
   app.add_option("--threads", o.threads, "training threads (0: all cores)");
+  app.add_option("--stage3-pico-weight", o.stage3_pico,
+                 "> 0: Stage III co-trains on the PICO demonstrations too, sources {robot: 1, pico: W}; 0: robot demos only (the reference's Stage III)")
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--batch-tokens,!--no-batch-tokens", o.batch_tokens,
                "each thread's samples as one [n*T]-row batch (training_config::batch_tokens), or one by one");
   app.add_option("--evaluate", o.evaluate, "evaluate this checkpoint instead of training (\"\": train the stages)");
@@ -137,10 +143,12 @@ int main(int argc, char** argv) {
                 long(m.layers), long(m.action_dim), o.representation.c_str(),
                 m.proprio_to_actions ? "as the context token and added to every action token" : "as the context token");
     namespace fs = std::filesystem;
+    std::vector<data::episode> stage3_episodes = std::move(suite.robot_train);
+    if (o.stage3_pico > 0) stage3_episodes.insert(stage3_episodes.end(), suite.pico.begin(), suite.pico.end());
     std::vector<train::stage_plan> plans{
         {"Stage I", stage_config(o, 0, "stage1_pretrain.yaml"), std::move(suite.pool), (fs::path(o.out) / "stage1").string()},
         {"Stage II", stage_config(o, 1, "stage2_midtrain.yaml"), std::move(suite.pico), (fs::path(o.out) / "stage2").string()},
-        {"Stage III", stage_config(o, 2, "stage3_posttrain.yaml"), std::move(suite.robot_train),
+        {"Stage III", stage_config(o, 2, "stage3_posttrain.yaml"), std::move(stage3_episodes),
          (fs::path(o.out) / "stage3").string()}};
     const train::eval_config ec = plans[2].config.eval;
     plans.erase(plans.begin(), plans.begin() + (o.first_stage - 1));

@@ -64,7 +64,8 @@ struct training_config {
   /// their forward and backward passes on its own workspaces and its own gradient accumulator; the
   /// accumulators are added into the registry's gradients in the fixed order k = 1, 2, … after the
   /// backward passes. The random draws, the mask strategy, the losses and the FK term stay on the
-  /// calling thread in sample order. So the step is bit for bit deterministic for a given seed and
+  /// calling thread in sample order (with a pcg32 the noise blocks are only skipped there, and each
+  /// thread draws its samples' noise from the recorded generator states: the same numbers). So the step is bit for bit deterministic for a given seed and
   /// thread count; different thread counts agree to rounding (the gradient sums are grouped
   /// differently). 1: the single-threaded step, bit for bit the step before this option.
   unsigned threads = 0;
