@@ -142,6 +142,7 @@ struct options {
   std::string out_path = "g1_deploy_sim_report.json";
   std::string checkpoint;
   bool guidance = false;
+  std::size_t samples = 1;
 };
 
 // The report (schema: docs/deploy.md) of one run of the library's loop (deploy/closed_loop.hpp).
@@ -279,19 +280,31 @@ int main(int argc, char** argv) {
   app.add_flag("--guidance", opt.guidance,
                "with --checkpoint: PiGDM guidance of each chunk's first rows toward the previous chunk (1 frozen + "
                "6 ramp rows, beta 5; docs/deploy.md)");
+  app.add_option("--samples", opt.samples,
+                 "with --checkpoint: each chunk is the mean of K sampled chunks (train::policy_options::samples; 1: "
+                 "the reference's single draw; K times the denoising)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   CLI11_PARSE(app, argc, argv);
+  if (opt.samples != 1 && (opt.checkpoint.empty() || opt.guidance)) {
+    std::fprintf(stderr, "g1_deploy_sim: --samples needs --checkpoint and no --guidance (a guided chunk is one draw)\n");
+    return 2;
+  }
   try {
     mujoco_g1 sim(std::string(WBWAM_DATA_DIR) + "/robots/g1/g1_29dof_rev_1_0.xml");
     body_vector<double> q0;
     for (std::size_t k = 0; k < g1::body_dof; ++k) q0(Eigen::Index(k)) = q_ref(k, 0.0);
     sim.reset(q0);
     if (!opt.checkpoint.empty()) {
-      wbwam::train::policy<float> policy(opt.checkpoint);
+      wbwam::train::policy_options po;
+      po.samples = opt.samples;
+      wbwam::train::policy<float> policy(opt.checkpoint, po);
       static_assert(StateChunkPredictor<wbwam::train::policy<float>>);
       const auto& info = policy.checkpoint();
       const json policy_info{{"kind", "checkpoint"},         {"checkpoint", opt.checkpoint},
                              {"layout", info.layout},        {"training_step", info.step},
-                             {"denoise_steps", policy.options().denoise_steps}, {"guidance", opt.guidance}};
+                             {"denoise_steps", policy.options().denoise_steps}, {"samples", policy.options().samples},
+                             {"guidance", opt.guidance}};
       if (opt.guidance) {
         guided_policy guided(policy, guidance_config{});
         return run(opt, guided, sim, q0, policy_info,

@@ -68,6 +68,19 @@ if(TARGET g1_deploy_sim AND TARGET wbwam_train)
                        PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
   add_test(NAME g1_deploy_sim_guidance_needs_checkpoint COMMAND g1_deploy_sim --seconds 1 --guidance)
   set_tests_properties(g1_deploy_sim_guidance_needs_checkpoint PROPERTIES LABELS example WILL_FAIL TRUE)
+  # --samples K: every chunk the mean of K draws (train::policy_options::samples), recorded in the report.
+  add_test(NAME g1_deploy_sim_checkpoint_samples
+           COMMAND g1_deploy_sim --seconds 2 --samples 4
+                   --checkpoint ${PROJECT_BINARY_DIR}/tests/train/wbwam_train_smoke/checkpoint_00000002.safetensors
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/g1_deploy_sim_checkpoint_samples.json)
+  set_tests_properties(g1_deploy_sim_checkpoint_samples PROPERTIES LABELS example FIXTURES_REQUIRED wbwam_train_run
+                       PASS_REGULAR_EXPRESSION "task success [0-9]+/[0-9]+.*MuJoCo warnings 0\nreport: ")
+  add_test(NAME g1_deploy_sim_samples_needs_checkpoint COMMAND g1_deploy_sim --seconds 1 --samples 2)
+  set_tests_properties(g1_deploy_sim_samples_needs_checkpoint PROPERTIES LABELS example
+                       PASS_REGULAR_EXPRESSION "--samples needs --checkpoint and no --guidance")
+  add_test(NAME g1_deploy_sim_bad_samples COMMAND g1_deploy_sim --seconds 1 --samples 0)
+  set_tests_properties(g1_deploy_sim_bad_samples PROPERTIES LABELS example
+                       PASS_REGULAR_EXPRESSION "--samples: Value 0 not in range")
 endif()
 wbwam_add_test(test_deploy_precise_clock SOURCES precise_clock_test.cpp)
 # The whole loop (deploy/closed_loop.hpp) on plants with a known answer; runs about 11 s of real time.

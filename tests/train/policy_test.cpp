@@ -285,6 +285,52 @@ TEST(Policy, EvaluatesThroughTheEvaluatorAndRefusesBadInput) {
   o.noise_scale = -1;
   EXPECT_NE(error_of([&] { train::policy<float> q(t.checkpoint_path(2), o); }).find("noise_scale >= 0, got -1"),
             std::string::npos);
+  o = {};
+  o.samples = 0;
+  EXPECT_NE(error_of([&] { train::policy<float> q(t.checkpoint_path(2), o); }).find("samples >= 1, got 0"),
+            std::string::npos);
+}
+
+// policy_options::samples = K: the chunk is the mean of the K single-seed chunks, bit for bit as the
+// evaluator's "mean of K chunks" row, and the deployment call stays allocation-free.
+TEST(Policy, MeanOfKSamplesIsTheEvaluatorsChunkMean) {
+  const auto episodes = tiny_episodes();
+  train::trainer<float> t(tiny_config(2, false, "relative"), tiny_model(), episodes, fresh_dir("samples"), quiet());
+  t.run(2);
+  train::policy<float> one(t.checkpoint_path(2));
+  train::policy_options o;
+  o.samples = 3;
+  train::policy<float> three(t.checkpoint_path(2), o);
+  const Eigen::RowVectorXd s = episodes[1].rows.row(6).cast<double>();
+  Eigen::MatrixXd by_hand = Eigen::MatrixXd::Zero(one.horizon(), 96);
+  for (std::uint64_t seed : {11u, 12u, 13u}) by_hand += one.predict(s, "wave", seed);
+  by_hand /= 3.0;
+  Eigen::MatrixXd c;
+  three.predict(s, "wave", 11, c);
+  EXPECT_EQ(c, by_hand);
+  EXPECT_GT((c - one.predict(s, "wave", 11)).cwiseAbs().maxCoeff(), 0.0);  // not the first draw alone
+  const long n = wbwam::test::allocations_during([&] { three.predict(s, "wave", 20, c); });
+  EXPECT_EQ(n, 0);
+
+  // The K = 3 policy as a deterministic predictor scores exactly the evaluator's chunk-mean row.
+  std::vector<eval::demo_window> windows;
+  for (index_t k : {4, 9, 14}) {
+    eval::demo_window w;
+    w.previous = episodes[1].rows.row(k - 1).cast<double>();
+    w.state = episodes[1].rows.row(k).cast<double>();
+    w.future = episodes[1].rows.middleRows(k + 1, 32).cast<double>();
+    w.text = episodes[1].text;
+    windows.push_back(w);
+  }
+  eval::evaluation_options eo;
+  eo.samples = 3;
+  eval::evaluator<> ev(eo);
+  const eval::sampled_metrics m = ev.evaluate_sampled(windows, one, "K=1");
+  const eval::policy_metrics mean3 =
+      ev.evaluate(windows, [&](const eval::observation& ob) { return three.predict(ob.state, ob.text, eo.seed); }, "K=3");
+  EXPECT_EQ(mean3.joint_rmse_rad, m.chunk_mean.joint_rmse_rad);
+  EXPECT_EQ(mean3.link_error_mm, m.chunk_mean.link_error_mm);
+  EXPECT_EQ(mean3.success_rate, m.chunk_mean.success_rate);
 }
 
 }  // namespace

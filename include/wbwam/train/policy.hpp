@@ -43,6 +43,10 @@ struct policy_options {
   timestep_precision timesteps = timestep_precision::exact;
   /// τ: the chunk is integrated from τ·ε (1: the reference's sampling; inference_engine::set_action_noise_scale)
   double noise_scale = 1.0;
+  /// K: the chunk is the element-wise mean of the K restored chunks of seeds seed … seed+K−1 (the
+  /// evaluation's "mean of K chunks", eval/evaluate.hpp); 1: the reference's single draw. Costs K×
+  /// the denoising (docs/trainer.md "The trained policy").
+  std::size_t samples = 1;
 };
 
 /// A trained g1_wuji_layout policy of a float or double MoT.
@@ -57,7 +61,8 @@ class policy {
   explicit policy(const std::string& checkpoint, policy_options options = {});
 
   /// The deployment call: the [32, 96] un-normalized chunk (rows k+1 … k+32, absolute: relative
-  /// dims restored) for the raw [96] state row at the chunk start, the instruction and the noise seed.
+  /// dims restored) for the raw [96] state row at the chunk start, the instruction and the noise seed
+  /// (with options().samples = K > 1, the mean of the chunks of seeds seed … seed+K−1).
   /// Throws wbwam::error for a state of another size or with NaN/inf.
   void predict(const Eigen::Ref<const Eigen::RowVectorXd>& state, std::string_view text, std::uint64_t seed,
                chunk_type& chunk);
@@ -103,6 +108,7 @@ class policy {
   std::string text_of_;
   bool has_text_ = false;
   model::inference_result<Scalar> out_;
+  chunk_type draw_;  // one draw of a K-sample mean
 };
 
 }  // namespace wbwam::train

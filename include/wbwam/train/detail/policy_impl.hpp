@@ -32,6 +32,7 @@ inline const policy_options& checked(const policy_options& o) {
   WBWAM_CHECK(std::isfinite(o.shift) && o.shift > 0, "policy: expected a finite shift > 0, got ", o.shift);
   WBWAM_CHECK(std::isfinite(o.noise_scale) && o.noise_scale >= 0, "policy: expected a finite noise_scale >= 0, got ",
               o.noise_scale);
+  WBWAM_CHECK(o.samples >= 1, "policy: expected samples >= 1, got ", o.samples);
   return o;
 }
 
@@ -83,11 +84,24 @@ void policy<Scalar>::predict(const Eigen::Ref<const Eigen::RowVectorXd>& state, 
   model::inference_options io;
   io.action_steps = options_.denoise_steps;
   io.action_shift = options_.shift;
-  io.seed = seed;
-  engine_.run(model::inference_mode::no_video, in, io, out_);
-  action_norm_.unnormalize(out_.action);
-  chunk = out_.action.template cast<double>();
-  data::decode_actions(repr_, chunk, state);
+  const auto draw = [&](std::uint64_t s, chunk_type& c) {
+    io.seed = s;
+    engine_.run(model::inference_mode::no_video, in, io, out_);
+    action_norm_.unnormalize(out_.action);
+    c = out_.action.template cast<double>();
+    data::decode_actions(repr_, c, state);
+  };
+  if (options_.samples == 1) {
+    draw(seed, chunk);
+    return;
+  }
+  // The mean of K restored chunks, summed in seed order as eval::evaluator::evaluate_sampled does.
+  chunk.setZero(horizon_, w);
+  for (std::size_t s = 0; s < options_.samples; ++s) {
+    draw(seed + std::uint64_t(s), draw_);
+    chunk += draw_;
+  }
+  chunk /= double(options_.samples);
 }
 
 }  // namespace wbwam::train
