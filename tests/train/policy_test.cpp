@@ -69,6 +69,20 @@ std::string fresh_dir(const std::string& name) {
   return p.string();
 }
 
+// Held-out-style windows of episode `e` at the state rows `ks` (previous row, state, 32 future rows).
+std::vector<eval::demo_window> windows_of(const data::episode& e, std::initializer_list<index_t> ks) {
+  std::vector<eval::demo_window> windows;
+  for (index_t k : ks) {
+    eval::demo_window w;
+    w.previous = e.rows.row(k - 1).cast<double>();
+    w.state = e.rows.row(k).cast<double>();
+    w.future = e.rows.middleRows(k + 1, 32).cast<double>();
+    w.text = e.text;
+    windows.push_back(w);
+  }
+  return windows;
+}
+
 bool bitwise_equal(const nn::matrix<float>& a, const nn::matrix<float>& b) {
   return a.rows() == b.rows() && a.cols() == b.cols() &&
          std::memcmp(a.data(), b.data(), sizeof(float) * static_cast<std::size_t>(a.size())) == 0;
@@ -257,15 +271,7 @@ TEST(Policy, EvaluatesThroughTheEvaluatorAndRefusesBadInput) {
   train::trainer<float> t(tiny_config(2, false, "relative"), tiny_model(), episodes, fresh_dir("eval"), quiet());
   t.run(2);
   train::policy<float> p(t.checkpoint_path(2));
-  std::vector<eval::demo_window> windows;
-  for (index_t k : {4, 9}) {
-    eval::demo_window w;
-    w.previous = episodes[1].rows.row(k - 1).cast<double>();
-    w.state = episodes[1].rows.row(k).cast<double>();
-    w.future = episodes[1].rows.middleRows(k + 1, 32).cast<double>();
-    w.text = episodes[1].text;
-    windows.push_back(w);
-  }
+  const auto windows = windows_of(episodes[1], {4, 9});
   eval::evaluation_options eo;
   eo.samples = 2;
   eval::evaluator<> ev(eo);
@@ -313,15 +319,7 @@ TEST(Policy, MeanOfKSamplesIsTheEvaluatorsChunkMean) {
   EXPECT_EQ(n, 0);
 
   // The K = 3 policy as a deterministic predictor scores exactly the evaluator's chunk-mean row.
-  std::vector<eval::demo_window> windows;
-  for (index_t k : {4, 9, 14}) {
-    eval::demo_window w;
-    w.previous = episodes[1].rows.row(k - 1).cast<double>();
-    w.state = episodes[1].rows.row(k).cast<double>();
-    w.future = episodes[1].rows.middleRows(k + 1, 32).cast<double>();
-    w.text = episodes[1].text;
-    windows.push_back(w);
-  }
+  const auto windows = windows_of(episodes[1], {4, 9, 14});
   eval::evaluation_options eo;
   eo.samples = 3;
   eval::evaluator<> ev(eo);
