@@ -181,7 +181,8 @@ int main(int argc, char** argv) {
     eval::write_evaluation_json(json, table);
     std::printf("\n%s\n%s\n", eval::format_table(table).c_str(), eval::format_step_table(table).c_str());
     std::printf("verdict (Stage III, seed 42): %s\n", eval::describe(eval::compare_with_baselines(table, 0)).c_str());
-    std::printf("verdict (Stage III, mean of %d chunks): %s\n", ec.samples,
+    std::printf("verdict (Stage III, mean of %d chunks: the policy with policy_options::samples = %d): %s\n", ec.samples,
+                ec.samples,
                 eval::describe(eval::compare_with_baselines(table, 1)).c_str());
     if (o.evaluate.empty())
       for (const auto& s : stages) std::printf("time: %s %.1f s (%ld steps)\n", s.name.c_str(), s.seconds, s.steps);
