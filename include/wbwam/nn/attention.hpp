@@ -451,18 +451,7 @@ class cross_attention {
   }
 
   void forward(workspace& ws, cref<Scalar> x, cref<Scalar> context, mref<Scalar> y) const {
-    const index_t s = x.rows(), l = context.rows();
-    ensure_shape(ws.qr, s, inner_dim());
-    ensure_shape(ws.q, s, inner_dim());
-    ensure_shape(ws.kr, l, inner_dim());
-    ensure_shape(ws.k, l, inner_dim());
-    ensure_shape(ws.v, l, inner_dim());
-    ensure_shape(ws.a, s, inner_dim());
-    q_.forward(ws.lq, x, ws.qr);
-    norm_q_.forward(ws.nq, ws.qr, ws.q);
-    k_.forward(ws.lk, context, ws.kr);
-    norm_k_.forward(ws.nk, ws.kr, ws.k);
-    v_.forward(ws.lv, context, ws.v);
+    project(ws, x, context);
     core_.forward(ws.att, ws.q, ws.k, ws.v, nullptr, ws.a);
     o_.forward(ws.lo, ws.a, y);
   }
@@ -477,17 +466,7 @@ class cross_attention {
     detail::check_segments(cs, l, "cross_attention context");
     WBWAM_CHECK(xs.count() == cs.count(), "cross_attention: expected as many context segments as query segments (",
                 xs.count(), "), got ", cs.count());
-    ensure_shape(ws.qr, s, inner_dim());
-    ensure_shape(ws.q, s, inner_dim());
-    ensure_shape(ws.kr, l, inner_dim());
-    ensure_shape(ws.k, l, inner_dim());
-    ensure_shape(ws.v, l, inner_dim());
-    ensure_shape(ws.a, s, inner_dim());
-    q_.forward(ws.lq, x, ws.qr);
-    norm_q_.forward(ws.nq, ws.qr, ws.q);
-    k_.forward(ws.lk, context, ws.kr);
-    norm_k_.forward(ws.nk, ws.kr, ws.k);
-    v_.forward(ws.lv, context, ws.v);
+    project(ws, x, context);
     if (ws.seg_att.size() < static_cast<std::size_t>(xs.count())) ws.seg_att.resize(static_cast<std::size_t>(xs.count()));
     for (index_t b = 0; b < xs.count(); ++b)
       core_.forward(ws.seg_att[static_cast<std::size_t>(b)], ws.q.middleRows(xs.begin(b), xs.rows(b)),
@@ -570,6 +549,23 @@ class cross_attention {
   }
 
  private:
+  // The projections of forward / forward_segments: q = RMSNorm(x W_qᵀ + b_q) [S, H·d_h] and the
+  // context's k = RMSNorm(c W_kᵀ + b_k), v = c W_vᵀ + b_v [L, H·d_h], kept for backward; sizes ws.a.
+  void project(workspace& ws, cref<Scalar> x, cref<Scalar> context) const {
+    const index_t s = x.rows(), l = context.rows();
+    ensure_shape(ws.qr, s, inner_dim());
+    ensure_shape(ws.q, s, inner_dim());
+    ensure_shape(ws.kr, l, inner_dim());
+    ensure_shape(ws.k, l, inner_dim());
+    ensure_shape(ws.v, l, inner_dim());
+    ensure_shape(ws.a, s, inner_dim());
+    q_.forward(ws.lq, x, ws.qr);
+    norm_q_.forward(ws.nq, ws.qr, ws.q);
+    k_.forward(ws.lk, context, ws.kr);
+    norm_k_.forward(ws.nk, ws.kr, ws.k);
+    v_.forward(ws.lv, context, ws.v);
+  }
+
   // ∂L/∂q, ∂L/∂k, ∂L/∂v in ws.dq, ws.dk, ws.dv → dx, dcontext (either may be empty) and the projections' gradients.
   void projections_backward(workspace& ws, mref<Scalar> dx, mref<Scalar> dcontext) const {
     const index_t s = ws.q.rows(), l = ws.k.rows();
