@@ -73,6 +73,8 @@ std::string fresh_dir(const std::string& name) {
 std::vector<eval::demo_window> windows_of(const data::episode& e, std::initializer_list<index_t> ks) {
   std::vector<eval::demo_window> windows;
   for (index_t k : ks) {
+    EXPECT_LE(k + 33, e.rows.rows()) << "windows_of: the window at " << k << " runs past the episode";
+    if (k < 1 || k + 33 > e.rows.rows()) continue;
     eval::demo_window w;
     w.previous = e.rows.row(k - 1).cast<double>();
     w.state = e.rows.row(k).cast<double>();
@@ -319,7 +321,7 @@ TEST(Policy, MeanOfKSamplesIsTheEvaluatorsChunkMean) {
   EXPECT_EQ(n, 0);
 
   // The K = 3 policy as a deterministic predictor scores exactly the evaluator's chunk-mean row.
-  const auto windows = windows_of(episodes[1], {4, 9, 14});
+  const auto windows = windows_of(episodes[1], {4, 8, 12});
   eval::evaluation_options eo;
   eo.samples = 3;
   eval::evaluator<> ev(eo);
