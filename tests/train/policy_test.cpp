@@ -21,6 +21,7 @@
 #include "error_of.hpp"
 #include "tiny_episodes.hpp"
 #include "tiny_mot.hpp"
+#include "wbwam/eval/episode_windows.hpp"
 #include "wbwam/eval/evaluate.hpp"
 #include "wbwam/train/policy.hpp"
 #include "wbwam/train/trainer.hpp"
@@ -67,22 +68,6 @@ std::string fresh_dir(const std::string& name) {
   const fs::path p = fs::temp_directory_path() / ("wbwam_policy_test_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(p);
   return p.string();
-}
-
-// Held-out-style windows of episode `e` at the state rows `ks` (previous row, state, 32 future rows).
-std::vector<eval::demo_window> windows_of(const data::episode& e, std::initializer_list<index_t> ks) {
-  std::vector<eval::demo_window> windows;
-  for (index_t k : ks) {
-    EXPECT_LE(k + 33, e.rows.rows()) << "windows_of: the window at " << k << " runs past the episode";
-    if (k < 1 || k + 33 > e.rows.rows()) continue;
-    eval::demo_window w;
-    w.previous = e.rows.row(k - 1).cast<double>();
-    w.state = e.rows.row(k).cast<double>();
-    w.future = e.rows.middleRows(k + 1, 32).cast<double>();
-    w.text = e.text;
-    windows.push_back(w);
-  }
-  return windows;
 }
 
 bool bitwise_equal(const nn::matrix<float>& a, const nn::matrix<float>& b) {
@@ -273,7 +258,8 @@ TEST(Policy, EvaluatesThroughTheEvaluatorAndRefusesBadInput) {
   train::trainer<float> t(tiny_config(2, false, "relative"), tiny_model(), episodes, fresh_dir("eval"), quiet());
   t.run(2);
   train::policy<float> p(t.checkpoint_path(2));
-  const auto windows = windows_of(episodes[1], {4, 9});
+  const std::vector<data::window_ref> refs{{1, 4}, {1, 9}};
+  const auto windows = eval::demo_windows(episodes, refs, 32);
   eval::evaluation_options eo;
   eo.samples = 2;
   eval::evaluator<> ev(eo);
@@ -321,7 +307,8 @@ TEST(Policy, MeanOfKSamplesIsTheEvaluatorsChunkMean) {
   EXPECT_EQ(n, 0);
 
   // The K = 3 policy as a deterministic predictor scores exactly the evaluator's chunk-mean row.
-  const auto windows = windows_of(episodes[1], {4, 8, 12});
+  const std::vector<data::window_ref> refs{{1, 4}, {1, 8}, {1, 12}};
+  const auto windows = eval::demo_windows(episodes, refs, 32);
   eval::evaluation_options eo;
   eo.samples = 3;
   eval::evaluator<> ev(eo);
